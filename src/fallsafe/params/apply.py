@@ -1,0 +1,69 @@
+"""The one place that writes parameter values into a compiled MuJoCo model.
+
+Values apply relative to the nominal model, so applying twice does not compound.
+Build-stage values (link lengths) go to the body builder; task-stage values (sensor
+delay) to the task. `split_by_stage` sorts a value dict for those.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import mujoco
+import numpy as np
+
+from fallsafe.params.parameter import Stage, Target, get
+
+SERVO_SUFFIX = "_servo"
+
+
+def split_by_stage(values: Mapping[str, float]) -> dict[Stage, dict[str, float]]:
+    out: dict[Stage, dict[str, float]] = {stage: {} for stage in Stage}
+    for name, value in values.items():
+        parameter = get(name)
+        out[parameter.target.stage][name] = parameter.check(value)
+    return out
+
+
+def servo_actuators(model: mujoco.MjModel) -> np.ndarray:
+    return np.array(
+        [i for i in range(model.nu) if model.actuator(i).name.endswith(SERVO_SUFFIX)], dtype=int
+    )
+
+
+def apply_to_model(
+    model: mujoco.MjModel, nominal: mujoco.MjModel, values: Mapping[str, float]
+) -> None:
+    """Write model-stage `values` into `model`, starting from `nominal`'s figures."""
+    for name, value in values.items():
+        parameter = get(name)
+        value = parameter.check(value)
+        target = parameter.target
+        if target.stage is not Stage.MODEL:
+            continue
+        hinges = model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE
+        if target is Target.MASS_SCALE:
+            model.body_mass[:] = nominal.body_mass * value
+            model.body_inertia[:] = nominal.body_inertia * value
+        elif target is Target.JOINT_DAMPING:
+            dofs = model.jnt_dofadr[hinges]
+            model.dof_damping[dofs] = value
+        elif target is Target.TORQUE_LIMIT:
+            limited = model.jnt_actfrclimited.astype(bool) & hinges
+            model.jnt_actfrcrange[limited] = [-value, value]
+            servos = set(servo_actuators(model).tolist())
+            for i in range(model.nu):
+                if i not in servos:
+                    model.actuator_ctrlrange[i] = [-value, value]
+        elif target in (Target.PD_KP, Target.PD_KD):
+            for i in servo_actuators(model):
+                if target is Target.PD_KP:
+                    model.actuator_gainprm[i, 0] = value
+                    model.actuator_biasprm[i, 1] = -value
+                else:
+                    model.actuator_biasprm[i, 2] = -value
+        elif target is Target.GROUND_FRICTION:
+            floor = model.geom_bodyid == 0
+            model.geom_friction[floor, 0] = value
+        else:  # pragma: no cover - every model-stage target is handled above
+            raise AssertionError(target)

@@ -1,0 +1,61 @@
+"""Sensors with latency and noise: an IMU on a site, joint encoders."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import mujoco
+import numpy as np
+
+
+def imu_reading(model: mujoco.MjModel, data: mujoco.MjData, site: str) -> dict[str, np.ndarray]:
+    """Angular velocity and linear acceleration in the site's frame, orientation as a quaternion."""
+    sid = model.site(site).id
+    vel = np.zeros(6)
+    mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, sid, vel, 1)
+    mujoco.mj_rnePostConstraint(model, data)
+    acc = np.zeros(6)
+    mujoco.mj_objectAcceleration(model, data, mujoco.mjtObj.mjOBJ_SITE, sid, acc, 1)
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, data.site_xmat[sid])
+    # An accelerometer feels gravity as an upward acceleration, which cacc already holds.
+    return {"angular_velocity": vel[:3], "linear_acceleration": acc[3:], "orientation": quat}
+
+
+def joint_encoders(
+    model: mujoco.MjModel, data: mujoco.MjData, joints: list[str]
+) -> dict[str, np.ndarray]:
+    """Angle and velocity of hinge or slide joints."""
+    qadr = [model.joint(j).qposadr[0] for j in joints]
+    vadr = [model.joint(j).dofadr[0] for j in joints]
+    return {"angle": data.qpos[qadr].copy(), "velocity": data.qvel[vadr].copy()}
+
+
+class DelayedSensor:
+    """Holds readings in a buffer and returns the one taken `delay` seconds ago, plus noise.
+
+    Before `delay` seconds have passed it returns the oldest reading it has.
+    """
+
+    def __init__(self, delay: float = 0.0, noise_std: float = 0.0, seed: int | None = None):
+        if delay < 0 or noise_std < 0:
+            raise ValueError(f"delay {delay} and noise_std {noise_std} must be >= 0")
+        self.delay = delay
+        self.noise_std = noise_std
+        self._rng = np.random.default_rng(seed)
+        self._buffer: deque[tuple[float, np.ndarray]] = deque()
+
+    def reset(self, seed: int | None = None) -> None:
+        self._buffer.clear()
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+
+    def observe(self, time: float, value: np.ndarray) -> np.ndarray:
+        self._buffer.append((time, np.array(value, dtype=float)))
+        # Keep the newest reading at least `delay` old; drop the ones before it.
+        while len(self._buffer) > 1 and self._buffer[1][0] <= time - self.delay + 1e-12:
+            self._buffer.popleft()
+        reading = self._buffer[0][1]
+        if self.noise_std > 0:
+            reading = reading + self._rng.normal(0.0, self.noise_std, reading.shape)
+        return reading

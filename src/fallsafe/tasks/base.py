@@ -1,0 +1,181 @@
+"""The base of fallsafe's MuJoCo tasks: pushes, a fall criterion, parameters, sensor delay.
+
+A subclass says how to build the model, how actions become controls, and what the agent
+observes and is rewarded for. Physics advances with `mj_step(nstep)` in segments split at
+push boundaries, so a push lasts exactly its duration whatever the control rate.
+"""
+
+from __future__ import annotations
+
+import copy
+from abc import abstractmethod
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from fallsafe.errors import FallsafeError
+from fallsafe.params import Stage, apply_to_model, split_by_stage
+from fallsafe.sim.falls import FallCriterion, parse_fall_criterion
+from fallsafe.sim.push import Push
+from fallsafe.sim.sensors import DelayedSensor
+
+
+class PushableEnv(gym.Env):
+    """A MuJoCo task that can be pushed and knows when its agent has fallen."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    #: the body that pushes hit unless a push names another
+    push_body: str = ""
+    #: bodies allowed to touch the floor under a `contact:nonfoot` criterion
+    feet: tuple[str, ...] = ()
+
+    def __init__(
+        self,
+        frame_skip: int,
+        fall: str | FallCriterion,
+        params: Mapping[str, float] | None = None,
+        init_noise: float = 0.01,
+        render_mode: str | None = None,
+    ):
+        if frame_skip < 1:
+            raise FallsafeError(f"frame_skip {frame_skip}: expected an integer >= 1")
+        self.frame_skip = int(frame_skip)
+        self.init_noise = float(init_noise)
+        self.render_mode = render_mode
+        self.fall_criterion = (
+            fall if isinstance(fall, FallCriterion)
+            else parse_fall_criterion(fall, default_body=self.push_body)
+        )
+        self._params: dict[str, float] = {}
+        self._build_params: dict[str, float] | None = None
+        self.pushes: list[Push] = []
+        self.fall_time: float | None = None
+        self._renderer = None
+        self.sensor = DelayedSensor()
+        self.set_params(params or {})
+
+    # --- what a subclass provides -------------------------------------------------------
+    @abstractmethod
+    def build_model(self, build_params: Mapping[str, float]) -> mujoco.MjModel:
+        """Compile the model with build-stage parameter values (such as link lengths)."""
+
+    @abstractmethod
+    def initial_qpos(self) -> np.ndarray: ...
+
+    @abstractmethod
+    def set_control(self, action: np.ndarray) -> None:
+        """Write `action` into `self.data.ctrl`."""
+
+    @abstractmethod
+    def observe(self) -> np.ndarray:
+        """The observation the sensors see now, before latency and noise."""
+
+    @abstractmethod
+    def reward(self) -> float: ...
+
+    # --- parameters ---------------------------------------------------------------------
+    def set_params(self, values: Mapping[str, float]) -> None:
+        """Set dynamics parameters; unnamed ones return to the model's nominal values."""
+        stages = split_by_stage(values)
+        build = stages[Stage.BUILD]
+        if build != self._build_params:
+            self.nominal_model = self.build_model(build)
+            self._build_params = build
+        # Start from the nominal figures each time, so values never compound.
+        self.model = copy.deepcopy(self.nominal_model)
+        apply_to_model(self.model, self.nominal_model, stages[Stage.MODEL])
+        self.data = mujoco.MjData(self.model)
+        self._bind()
+        self.sensor = DelayedSensor(delay=stages[Stage.TASK].get("sensor_delay", 0.0))
+        self._params = dict(values)
+
+    @property
+    def params(self) -> dict[str, float]:
+        return dict(self._params)
+
+    def _bind(self) -> None:
+        self.fall = self.fall_criterion.bind(self.model, self.feet)
+        for push in self.pushes:
+            push.body_id(self.model)
+        self.total_mass = float(self.model.body_subtreemass[0])
+        self.dt = self.model.opt.timestep * self.frame_skip
+
+    # --- gymnasium API ------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if "params" in options:
+            self.set_params(options["params"])
+        if "pushes" in options:
+            self.set_pushes(options["pushes"])
+        mujoco.mj_resetData(self.model, self.data)
+        qpos = self.initial_qpos().copy()
+        nv = self.model.nv
+        if self.init_noise > 0:
+            joints = slice(7, None) if self.model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE else slice(0, None)
+            qpos[joints] += self.np_random.uniform(-self.init_noise, self.init_noise,
+                                                   qpos[joints].shape)
+            self.data.qvel[:] = self.np_random.uniform(-self.init_noise, self.init_noise, nv)
+        self.data.qpos[:] = qpos
+        mujoco.mj_forward(self.model, self.data)
+        self.fall_time = None
+        self.sensor.reset(seed=None if seed is None else seed + 1)
+        return self.sensor.observe(self.data.time, self.observe()), self._info()
+
+    def set_pushes(self, pushes: Sequence[Push]) -> None:
+        for push in pushes:
+            push.body_id(self.model)
+        self.pushes = list(pushes)
+
+    def step(self, action: np.ndarray):
+        self.set_control(np.asarray(action, dtype=float))
+        self.advance(self.frame_skip)
+        fallen = self.fall.fallen(self.model, self.data)
+        if fallen and self.fall_time is None:
+            self.fall_time = float(self.data.time)
+        obs = self.sensor.observe(self.data.time, self.observe())
+        return obs, float(self.reward()), fallen, False, self._info()
+
+    def advance(self, nstep: int) -> None:
+        """Step the physics `nstep` times, switching push forces exactly at their bounds."""
+        m, d = self.model, self.data
+        if not self.pushes:
+            mujoco.mj_step(m, d, nstep)
+            return
+        dt = m.opt.timestep
+        done = 0
+        while done < nstep:
+            t = d.time
+            d.xfrc_applied[:] = 0.0
+            next_change = np.inf
+            for push in self.pushes:
+                if push.is_active(t):
+                    bid, wrench = push.wrench(m, d)
+                    d.xfrc_applied[bid] += wrench
+                    next_change = min(next_change, push.end)
+                elif push.onset > t + 1e-9:
+                    next_change = min(next_change, push.onset)
+            steps = nstep - done
+            if np.isfinite(next_change):
+                steps = min(steps, max(1, int(round((next_change - t) / dt))))
+            mujoco.mj_step(m, d, steps)
+            done += steps
+        d.xfrc_applied[:] = 0.0
+
+    def _info(self) -> dict[str, Any]:
+        return {"time": float(self.data.time), "fall_time": self.fall_time}
+
+    def render(self):
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, 480, 640)
+        self._renderer.update_scene(self.data)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
