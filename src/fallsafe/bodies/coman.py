@@ -63,44 +63,154 @@ def _mirror(links: list[Link], side_from: str, side_to: str) -> list[Link]:
 
 
 _WAIST = [
-    Link("waist_lat_link", PELVIS, (0.0203, 0.0, 0.1191), "waist_roll", (0.9397, 0.0, 0.3420),
-         (-0.5236, 0.5236), 0.5459, (0.0004, -0.0098, 0.0330), (9.7e-4, 7.5e-4, 6.2e-4)),
-    Link("waist_sag_link", "waist_lat_link", (0.0, 0.0, 0.0), "waist_pitch", (0.0, 1.0, 0.0),
-         (-0.3491, 0.8727), 0.7540, (-0.0021, 0.0034, -0.0010), (3.4e-4, 4.0e-4, 3.7e-4)),
-    Link(TORSO, "waist_sag_link", (0.0, 0.0, 0.0475), "waist_yaw", (0.0, 0.0, 1.0),
-         (-1.3963, 1.3963), 6.3617, (-0.0359, 0.0, 0.1176), (0.0341, 0.0301, 0.0253)),
+    Link(
+        "waist_lat_link",
+        PELVIS,
+        (0.0203, 0.0, 0.1191),
+        "waist_roll",
+        (0.9397, 0.0, 0.3420),
+        (-0.5236, 0.5236),
+        0.5459,
+        (0.0004, -0.0098, 0.0330),
+        (9.7e-4, 7.5e-4, 6.2e-4),
+    ),
+    Link(
+        "waist_sag_link",
+        "waist_lat_link",
+        (0.0, 0.0, 0.0),
+        "waist_pitch",
+        (0.0, 1.0, 0.0),
+        (-0.3491, 0.8727),
+        0.7540,
+        (-0.0021, 0.0034, -0.0010),
+        (3.4e-4, 4.0e-4, 3.7e-4),
+    ),
+    Link(
+        TORSO,
+        "waist_sag_link",
+        (0.0, 0.0, 0.0475),
+        "waist_yaw",
+        (0.0, 0.0, 1.0),
+        (-1.3963, 1.3963),
+        6.3617,
+        (-0.0359, 0.0, 0.1176),
+        (0.0341, 0.0301, 0.0253),
+    ),
 ]
 _RIGHT_LEG = [
-    Link("right_hip_pitch_link", PELVIS, (0.0, -0.023, 0.0), "right_hip_pitch", (0.0, 1.0, 0.0),
-         (-1.9199, 0.7854), 0.8926, (-0.0003, -0.0236, -0.0003), (4.8e-4, 5.5e-4, 5.1e-4)),
-    Link("right_thigh_upper", "right_hip_pitch_link", (0.0, -0.0496, 0.0), "right_hip_roll",
-         (1.0, 0.0, 0.0), (-1.0472, 0.4363), 1.0246, (0.0013, -0.0169, -0.0589),
-         (9.2e-4, 1.05e-3, 6.9e-4)),
-    Link("right_thigh", "right_thigh_upper", (0.0, 0.0, -0.1024), "right_hip_yaw", (0.0, 0.0, 1.0),
-         (-0.8727, 0.8727), 1.7001, (0.0010, 0.0007, -0.0757), (3.9e-3, 3.94e-3, 9.0e-4)),
-    Link("right_shin", "right_thigh", (0.0, 0.0, -0.1234), "right_knee", (0.0, 1.0, 0.0),
-         (-0.1745, 1.9199), 1.4098, (0.0025, -0.0053, -0.0860), (4.06e-3, 4.0e-3, 1.24e-3)),
-    Link("right_ankle_roll_link", "right_shin", (0.0, 0.0, -0.201), "right_ankle_roll",
-         (1.0, 0.0, 0.0), (-0.6109, 0.6109), 0.7299, (0.0009, -0.0009, 0.0002),
-         (3.2e-4, 3.7e-4, 3.6e-4)),
-    Link("right_foot", "right_ankle_roll_link", (0.0, 0.0, 0.0), "right_ankle_pitch",
-         (0.0, 1.0, 0.0), (-1.2217, 1.2217), 0.6665, (0.0097, -0.0090, -0.0431),
-         (1.29e-3, 1.59e-3, 1.33e-3)),
+    Link(
+        "right_hip_pitch_link",
+        PELVIS,
+        (0.0, -0.023, 0.0),
+        "right_hip_pitch",
+        (0.0, 1.0, 0.0),
+        (-1.9199, 0.7854),
+        0.8926,
+        (-0.0003, -0.0236, -0.0003),
+        (4.8e-4, 5.5e-4, 5.1e-4),
+    ),
+    Link(
+        "right_thigh_upper",
+        "right_hip_pitch_link",
+        (0.0, -0.0496, 0.0),
+        "right_hip_roll",
+        (1.0, 0.0, 0.0),
+        (-1.0472, 0.4363),
+        1.0246,
+        (0.0013, -0.0169, -0.0589),
+        (9.2e-4, 1.05e-3, 6.9e-4),
+    ),
+    Link(
+        "right_thigh",
+        "right_thigh_upper",
+        (0.0, 0.0, -0.1024),
+        "right_hip_yaw",
+        (0.0, 0.0, 1.0),
+        (-0.8727, 0.8727),
+        1.7001,
+        (0.0010, 0.0007, -0.0757),
+        (3.9e-3, 3.94e-3, 9.0e-4),
+    ),
+    Link(
+        "right_shin",
+        "right_thigh",
+        (0.0, 0.0, -0.1234),
+        "right_knee",
+        (0.0, 1.0, 0.0),
+        (-0.1745, 1.9199),
+        1.4098,
+        (0.0025, -0.0053, -0.0860),
+        (4.06e-3, 4.0e-3, 1.24e-3),
+    ),
+    Link(
+        "right_ankle_roll_link",
+        "right_shin",
+        (0.0, 0.0, -0.201),
+        "right_ankle_roll",
+        (1.0, 0.0, 0.0),
+        (-0.6109, 0.6109),
+        0.7299,
+        (0.0009, -0.0009, 0.0002),
+        (3.2e-4, 3.7e-4, 3.6e-4),
+    ),
+    Link(
+        "right_foot",
+        "right_ankle_roll_link",
+        (0.0, 0.0, 0.0),
+        "right_ankle_pitch",
+        (0.0, 1.0, 0.0),
+        (-1.2217, 1.2217),
+        0.6665,
+        (0.0097, -0.0090, -0.0431),
+        (1.29e-3, 1.59e-3, 1.33e-3),
+    ),
 ]
 _RIGHT_ARM = [
-    Link("right_shoulder_pitch_link", TORSO, (-0.0150, -0.0825, 0.1577), "right_shoulder_pitch",
-         (0.0, 1.0, 0.0), (-3.4034, 1.6581), 0.5678, (0.0100, -0.0387, 0.0002),
-         (7.8e-4, 6.3e-4, 1.0e-3)),
-    Link("right_shoulder_roll_link", "right_shoulder_pitch_link", (0.0, -0.0733, 0.0),
-         "right_shoulder_roll", (1.0, 0.0, 0.0), (-2.094, 0.3142), 0.7768,
-         (-0.0039, 0.0, -0.0049), (4.6e-4, 4.3e-4, 3.4e-4)),
-    Link("right_upper_arm", "right_shoulder_roll_link", (0.0, 0.0, -0.0448), "right_shoulder_yaw",
-         (0.0, 0.0, 1.0), (-1.5708, 1.5708), 1.0462, (0.0023, -0.0071, -0.0575),
-         (3.09e-3, 2.92e-3, 8.1e-4)),
+    Link(
+        "right_shoulder_pitch_link",
+        TORSO,
+        (-0.0150, -0.0825, 0.1577),
+        "right_shoulder_pitch",
+        (0.0, 1.0, 0.0),
+        (-3.4034, 1.6581),
+        0.5678,
+        (0.0100, -0.0387, 0.0002),
+        (7.8e-4, 6.3e-4, 1.0e-3),
+    ),
+    Link(
+        "right_shoulder_roll_link",
+        "right_shoulder_pitch_link",
+        (0.0, -0.0733, 0.0),
+        "right_shoulder_roll",
+        (1.0, 0.0, 0.0),
+        (-2.094, 0.3142),
+        0.7768,
+        (-0.0039, 0.0, -0.0049),
+        (4.6e-4, 4.3e-4, 3.4e-4),
+    ),
+    Link(
+        "right_upper_arm",
+        "right_shoulder_roll_link",
+        (0.0, 0.0, -0.0448),
+        "right_shoulder_yaw",
+        (0.0, 0.0, 1.0),
+        (-1.5708, 1.5708),
+        1.0462,
+        (0.0023, -0.0071, -0.0575),
+        (3.09e-3, 2.92e-3, 8.1e-4),
+    ),
     # The elbow link carries the forearm plate (0.263 kg) that the URDF fixes to it.
-    Link("right_forearm", "right_upper_arm", (0.015, 0.0, -0.1352), "right_elbow",
-         (0.0, 1.0, 0.0), (-2.3562, 0.0), 0.8961, (-0.0049, -0.0007, -0.0403),
-         (4.3e-3, 4.3e-3, 2.6e-4)),
+    Link(
+        "right_forearm",
+        "right_upper_arm",
+        (0.015, 0.0, -0.1352),
+        "right_elbow",
+        (0.0, 1.0, 0.0),
+        (-2.3562, 0.0),
+        0.8961,
+        (-0.0049, -0.0007, -0.0403),
+        (4.3e-3, 4.3e-3, 2.6e-4),
+    ),
 ]
 LINKS: list[Link] = (
     _WAIST
@@ -122,10 +232,16 @@ FOOT_HALF_WIDTH = 0.05
 # A slightly crouched standing pose: hip flexion, knee flexion and ankle dorsiflexion sum to
 # zero so the soles stay flat; arms hang a little away from the body.
 STAND_POSE: dict[str, float] = {
-    "right_hip_pitch": -0.20, "right_knee": 0.40, "right_ankle_pitch": -0.20,
-    "left_hip_pitch": -0.20, "left_knee": 0.40, "left_ankle_pitch": -0.20,
-    "right_shoulder_roll": -0.15, "left_shoulder_roll": 0.15,
-    "right_elbow": -0.30, "left_elbow": -0.30,
+    "right_hip_pitch": -0.20,
+    "right_knee": 0.40,
+    "right_ankle_pitch": -0.20,
+    "left_hip_pitch": -0.20,
+    "left_knee": 0.40,
+    "left_ankle_pitch": -0.20,
+    "right_shoulder_roll": -0.15,
+    "left_shoulder_roll": 0.15,
+    "right_elbow": -0.30,
+    "left_elbow": -0.30,
 }
 
 
@@ -176,8 +292,12 @@ def build_spec(options: ComanOptions | None = None) -> mujoco.MjSpec:
     pelvis = spec.worldbody.add_body(name=PELVIS, pos=[0.0, 0.0, standing])
     pelvis.add_freejoint(name="root")
     _set_inertial(pelvis, PELVIS_MASS * o.mass_scale, PELVIS_COM, PELVIS_INERTIA, s, o.mass_scale)
-    pelvis.add_geom(name="pelvis_geom", type=mujoco.mjtGeom.mjGEOM_BOX,
-                    size=[0.06 * s, 0.09 * s, 0.05 * s], pos=[-0.02 * s, 0, 0.04 * s])
+    pelvis.add_geom(
+        name="pelvis_geom",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.06 * s, 0.09 * s, 0.05 * s],
+        pos=[-0.02 * s, 0, 0.04 * s],
+    )
     pelvis.add_site(name="imu", pos=[-0.072 * s, 0.0, 0.044 * s])
 
     bodies = {PELVIS: pelvis}
@@ -207,8 +327,9 @@ def build_spec(options: ComanOptions | None = None) -> mujoco.MjSpec:
         )
     if o.servo:
         for joint in JOINTS:
-            act = spec.add_actuator(name=f"{joint}_servo", target=joint,
-                                    trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            act = spec.add_actuator(
+                name=f"{joint}_servo", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT
+            )
             set_servo_gains(act, o.kp, o.kd)
     return spec
 
@@ -237,10 +358,18 @@ def _set_inertial(body, mass, com, inertia, s, mass_scale) -> None:
 def _add_collision(body: mujoco.MjsBody, link: Link, s: float) -> None:
     name = link.name
     if name == TORSO:
-        body.add_geom(name="torso_geom", type=mujoco.mjtGeom.mjGEOM_BOX,
-                      size=[0.07 * s, 0.09 * s, 0.09 * s], pos=[-0.03 * s, 0, 0.10 * s])
-        body.add_geom(name="head", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                      size=[0.065 * s, 0, 0], pos=[-0.015 * s, 0, 0.27 * s])
+        body.add_geom(
+            name="torso_geom",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[0.07 * s, 0.09 * s, 0.09 * s],
+            pos=[-0.03 * s, 0, 0.10 * s],
+        )
+        body.add_geom(
+            name="head",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[0.065 * s, 0, 0],
+            pos=[-0.015 * s, 0, 0.27 * s],
+        )
     elif name.endswith("thigh"):
         _add_capsule(body, (0, 0, -0.01 * s), (0, 0, -0.11 * s), 0.04 * s, f"{name}_geom")
     elif name.endswith("shin"):
@@ -254,8 +383,7 @@ def _add_collision(body: mujoco.MjsBody, link: Link, s: float) -> None:
     elif name.endswith("upper_arm"):
         _add_capsule(body, (0, 0, -0.01 * s), (0, 0, -0.11 * s), 0.03 * s, f"{name}_geom")
     elif name.endswith("forearm"):
-        _add_capsule(body, (0, 0, -0.02 * s), (-0.015 * s, 0, -0.20 * s), 0.025 * s,
-                     f"{name}_geom")
+        _add_capsule(body, (0, 0, -0.02 * s), (-0.015 * s, 0, -0.20 * s), 0.025 * s, f"{name}_geom")
         body.add_site(name=f"{name}_hand", pos=[-0.015 * s, 0, -0.22 * s])
 
 

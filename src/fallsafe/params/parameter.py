@@ -92,9 +92,7 @@ class ParameterRange:
 
     def __post_init__(self) -> None:
         if self.low > self.high:
-            raise FallsafeError(
-                f"range of '{self.name}': low {self.low} is above high {self.high}"
-            )
+            raise FallsafeError(f"range of '{self.name}': low {self.low} is above high {self.high}")
 
 
 class ParameterSpace:

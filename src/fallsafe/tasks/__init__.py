@@ -8,7 +8,8 @@ COMAN_STAND = "fallsafe/ComanStand-v0"
 
 if COMAN_STAND not in registry:
     # 5 s episodes at the default 100 Hz control.
-    register(COMAN_STAND, entry_point="fallsafe.tasks.coman_stand:ComanStand",
-             max_episode_steps=500)
+    register(
+        COMAN_STAND, entry_point="fallsafe.tasks.coman_stand:ComanStand", max_episode_steps=500
+    )
 
 __all__ = ["COMAN_STAND", "PushableEnv"]

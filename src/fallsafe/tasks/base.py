@@ -47,7 +47,8 @@ class PushableEnv(gym.Env):
         self.init_noise = float(init_noise)
         self.render_mode = render_mode
         self.fall_criterion = (
-            fall if isinstance(fall, FallCriterion)
+            fall
+            if isinstance(fall, FallCriterion)
             else parse_fall_criterion(fall, default_body=self.push_body)
         )
         self._params: dict[str, float] = {}
@@ -116,9 +117,14 @@ class PushableEnv(gym.Env):
         qpos = self.initial_qpos().copy()
         nv = self.model.nv
         if self.init_noise > 0:
-            joints = slice(7, None) if self.model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE else slice(0, None)
-            qpos[joints] += self.np_random.uniform(-self.init_noise, self.init_noise,
-                                                   qpos[joints].shape)
+            joints = (
+                slice(7, None)
+                if self.model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE
+                else slice(0, None)
+            )
+            qpos[joints] += self.np_random.uniform(
+                -self.init_noise, self.init_noise, qpos[joints].shape
+            )
             self.data.qvel[:] = self.np_random.uniform(-self.init_noise, self.init_noise, nv)
         self.data.qpos[:] = qpos
         mujoco.mj_forward(self.model, self.data)

@@ -70,7 +70,8 @@ class ComanStand(PushableEnv):
         self._motors = np.array([m.actuator(f"{j}_motor").id for j in coman.JOINTS])
         self._servos = (
             np.array([m.actuator(f"{j}_servo").id for j in coman.JOINTS])
-            if self.actuation == "pd" else None
+            if self.actuation == "pd"
+            else None
         )
         self._foot_sites = np.array([m.site(s).id for s in FOOT_SITES])
         self._pelvis = m.body(coman.PELVIS).id
@@ -94,10 +95,17 @@ class ComanStand(PushableEnv):
         d = self.data
         mujoco.mj_subtreeVel(self.model, d)
         com = d.subtree_com[self._pelvis] - self.support_centre()
-        return np.concatenate([
-            d.qpos[self._qadr], d.qvel[self._vadr], d.qpos[2:3], d.qpos[3:7], d.qvel[0:6],
-            com, d.subtree_linvel[self._pelvis],
-        ])
+        return np.concatenate(
+            [
+                d.qpos[self._qadr],
+                d.qvel[self._vadr],
+                d.qpos[2:3],
+                d.qpos[3:7],
+                d.qvel[0:6],
+                com,
+                d.subtree_linvel[self._pelvis],
+            ]
+        )
 
     def reward(self) -> float:
         d = self.data
@@ -107,8 +115,15 @@ class ComanStand(PushableEnv):
 
 
 def _layout(n: int) -> dict[str, slice]:
-    sizes = [("joint_pos", n), ("joint_vel", n), ("pelvis_height", 1), ("pelvis_quat", 4),
-             ("pelvis_vel", 6), ("com", 3), ("com_vel", 3)]
+    sizes = [
+        ("joint_pos", n),
+        ("joint_vel", n),
+        ("pelvis_height", 1),
+        ("pelvis_quat", 4),
+        ("pelvis_vel", 6),
+        ("com", 3),
+        ("com_vel", 3),
+    ]
     out, start = {}, 0
     for name, size in sizes:
         out[name] = slice(start, start + size)

@@ -1,0 +1,51 @@
+"""The `fallsafe` command."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+import typer
+
+from fallsafe.cli.evaluate import evaluate_app
+from fallsafe.cli.region import demo
+from fallsafe.errors import FallsafeError
+
+app = typer.Typer(
+    help="Learn and evaluate control policies that keep bipedal agents from falling.\n\n"
+    "Example: fallsafe demo",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+app.command("demo")(demo)
+app.add_typer(evaluate_app, name="evaluate")
+
+train_app = typer.Typer(
+    help="Train a method's policy (methods arrive with their issues: falling, balance, "
+    "relay, assist, transfer).\n\nExample: fallsafe train --help",
+    no_args_is_help=True,
+)
+
+
+@train_app.callback()
+def _train() -> None:
+    """Train a method's policy."""
+
+
+app.add_typer(train_app, name="train")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point: user mistakes end with one line on stderr and exit code 2."""
+    try:
+        app(args=argv, standalone_mode=False)
+    except FallsafeError as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
+    except click.exceptions.Abort:
+        print("aborted", file=sys.stderr)
+        sys.exit(130)
+    except click.ClickException as err:
+        print(f"error: {err.format_message()}", file=sys.stderr)
+        sys.exit(2)

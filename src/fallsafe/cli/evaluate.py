@@ -1,0 +1,11 @@
+"""`fallsafe evaluate ...`."""
+
+import typer
+
+from fallsafe.cli.region import region
+
+evaluate_app = typer.Typer(
+    help="Evaluate an agent. Example: fallsafe evaluate region --directions 8",
+    no_args_is_help=True,
+)
+evaluate_app.command("region")(region)

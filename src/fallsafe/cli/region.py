@@ -1,0 +1,167 @@
+"""`fallsafe evaluate region` and `fallsafe demo`: measure and write a stability region."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import typer
+import yaml
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+from rich.table import Table
+
+from fallsafe.errors import FallsafeError
+from fallsafe.evaluate.config import load_region_config
+
+
+def _range(text: str, name: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(x) for x in text.split(":"))
+    except ValueError:
+        raise FallsafeError(f"{name} '{text}': expected LOW:HIGH, e.g. 0:200") from None
+    return lo, hi
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as err:
+        raise FallsafeError(f"config file '{path}': {err.strerror}") from None
+    except yaml.YAMLError as err:
+        raise FallsafeError(
+            f"config file '{path}' is not valid YAML: {err}".splitlines()[0]
+        ) from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise FallsafeError(f"config file '{path}': expected a mapping of keys to values")
+    return data
+
+
+def run_region(settings: dict[str, Any], out: Path, console: Console) -> None:
+    from fallsafe.evaluate.region import evaluate_region
+    from fallsafe.report.region_plot import write_region
+
+    config = load_region_config(settings)
+    angles = config.direction_angles_deg()
+    agent = config.model or config.task
+    console.print(
+        f"[bold]stability region[/] of {agent} under '{config.controller}': "
+        f"{len(angles)} directions, {config.duration:g} s pushes, "
+        f"{config.trials} trials per point at {config.success_rate:.0%} success"
+    )
+    columns = [
+        *Progress.get_default_columns()[:1],
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    ]
+    with Progress(*columns, console=console, transient=True) as bar:
+        task = bar.add_task("directions", total=None)
+        result = evaluate_region(
+            config, lambda done, total: bar.update(task, completed=done, total=total)
+        )
+    table = Table(title=f"largest push survived (area {result.area_N2:.0f} N^2)")
+    for col in ("direction (deg)", "force (N)", "impulse (N s)", "delta v (m/s)"):
+        table.add_column(col, justify="right")
+    for a, f, i in zip(
+        result.directions_deg, result.max_force_N, result.max_impulse_Ns, strict=True
+    ):
+        sat = "+" if f >= config.magnitude_max else ""
+        table.add_row(f"{a:g}", f"{f:.1f}{sat}", f"{i:.2f}", f"{i / result.total_mass_kg:.3f}")
+    console.print(table)
+    if result.monotonicity_violations_deg:
+        console.print(
+            f"grid contradicts bisection's monotonicity at {result.monotonicity_violations_deg} deg"
+        )
+    json_path, png_path = write_region(result, out)
+    console.print(f"wrote {json_path} and {png_path} in {result.wall_time_s:.1f} s")
+
+
+def region(
+    config: Path = typer.Option(None, "--config", help="YAML file of settings (keys as below)"),
+    task: str = typer.Option(None, help="registered task id [fallsafe/ComanStand-v0]"),
+    model: str = typer.Option(None, help="a MuJoCo model file to evaluate instead of a task"),
+    push_body: str = typer.Option(None, help="body to push (with --model)"),
+    fall: str = typer.Option(None, help="fall criterion: tilt:45, height:pelvis:0.6, contact:head"),
+    controller: str = typer.Option(None, help="pd, zero, random, or a policy file [pd]"),
+    directions: int = typer.Option(None, help="push directions over the circle or sector [8]"),
+    sector: str = typer.Option(None, help="limit directions to FROM:TO degrees"),
+    directions_deg: str = typer.Option(None, help="explicit directions, e.g. 0,90,180"),
+    magnitude: str = typer.Option(None, help="magnitude range LOW:HIGH in N [0:200]"),
+    duration: float = typer.Option(None, help="push duration, s [0.2]"),
+    onset: float = typer.Option(None, help="push start after reset, s [0.5]"),
+    stay_up: float = typer.Option(None, help="s the agent must stay up after the push [2]"),
+    trials: int = typer.Option(None, help="trials per point, with initial noise [5]"),
+    success_rate: float = typer.Option(None, help="success rate that counts [0.9]"),
+    tolerance: float = typer.Option(None, help="bisection tolerance, N [1]"),
+    mode: str = typer.Option(None, help="bisect, grid or both [bisect]"),
+    grid_points: int = typer.Option(None, help="magnitudes per direction in grid mode [11]"),
+    seed: int = typer.Option(None, help="seed of the initial-state noise [0]"),
+    workers: int = typer.Option(None, help="local processes [every core]"),
+    ray: str = typer.Option(None, "--ray", help="Ray address; 'auto' for a local Ray"),
+    out: Path = typer.Option(Path("runs/region"), help="folder for region.json and region.png"),
+) -> None:
+    """Measure an agent's stability region: the largest push survived per direction.
+
+    Example: fallsafe evaluate region --task fallsafe/ComanStand-v0 --controller pd
+    --directions 8 --duration 0.2 --out runs/coman
+    """
+    settings = _read_yaml(config) if config else {}
+    overrides = {
+        "task": task,
+        "model": model,
+        "push_body": push_body,
+        "fall": fall,
+        "controller": controller,
+        "directions": directions,
+        "duration": duration,
+        "onset": onset,
+        "stay_up": stay_up,
+        "trials": trials,
+        "success_rate": success_rate,
+        "tolerance": tolerance,
+        "mode": mode,
+        "grid_points": grid_points,
+        "seed": seed,
+        "workers": workers,
+        "ray": ray,
+    }
+    if sector is not None:
+        overrides["sector_deg"] = _range(sector, "--sector")
+    if directions_deg is not None:
+        try:
+            overrides["directions_deg"] = [float(a) for a in directions_deg.split(",") if a.strip()]
+        except ValueError:
+            raise FallsafeError(
+                f"--directions-deg '{directions_deg}': expected e.g. 0,90,180"
+            ) from None
+    if magnitude is not None:
+        overrides["magnitude_min"], overrides["magnitude_max"] = _range(magnitude, "--magnitude")
+    settings.update({k: v for k, v in overrides.items() if v is not None})
+    if model is not None and task is None:
+        settings["task"] = None  # a model file replaces the default task
+    run_region(settings, out, Console(stderr=False))
+
+
+def demo(
+    out: Path = typer.Option(Path("runs/demo"), help="folder for region.json and region.png"),
+    workers: int = typer.Option(None, help="local processes [every core]"),
+) -> None:
+    """The COMAN-like humanoid standing under its PD controller: its stability region for 8
+    directions of 0.2 s torso pushes, as a table, region.json and region.png.
+
+    Example: fallsafe demo --out runs/demo
+    """
+    settings: dict[str, Any] = {
+        "task": "fallsafe/ComanStand-v0",
+        "controller": "pd",
+        "directions": 8,
+        "duration": 0.2,
+        "trials": 10,
+        "tolerance": 0.5,
+    }
+    if workers is not None:
+        settings["workers"] = workers
+    run_region(settings, out, Console())

@@ -1,0 +1,101 @@
+"""The settings of a stability-region evaluation, validated (YAML or command line)."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from fallsafe.errors import FallsafeError
+
+
+class RegionConfig(BaseModel):
+    """What to push, how, and what counts as surviving."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    task: str | None = Field("fallsafe/ComanStand-v0", description="registered gymnasium id")
+    model: str | None = Field(None, description="a MuJoCo model file instead of a task")
+    push_body: str | None = Field(None, description="body to push (default: the task's)")
+    fall: str | None = Field(None, description="fall criterion, e.g. tilt:45 (default: task's)")
+    task_kwargs: dict[str, Any] = Field(default_factory=dict)
+    controller: str = Field("pd", description="pd, zero, random, or a policy file")
+    directions: int = Field(8, ge=1, le=360, description="count of push directions")
+    sector_deg: tuple[float, float] | None = Field(None, description="limit to [from, to] deg")
+    directions_deg: list[float] | None = Field(None, description="explicit directions, deg")
+    magnitude_min: float = Field(0.0, ge=0.0, description="N")
+    magnitude_max: float = Field(200.0, gt=0.0, description="N")
+    duration: float = Field(0.2, gt=0.0, le=5.0, description="push duration, s")
+    onset: float = Field(0.5, ge=0.0, description="push start, s after reset")
+    stay_up: float = Field(2.0, gt=0.0, description="s the agent must stay up after the push")
+    trials: int = Field(5, ge=1, le=1000, description="trials per point, with initial noise")
+    success_rate: float = Field(0.9, gt=0.0, le=1.0, description="rate that counts as survived")
+    tolerance: float = Field(1.0, gt=0.0, description="bisection tolerance, N")
+    mode: Literal["bisect", "grid", "both"] = "bisect"
+    grid_points: int = Field(11, ge=2, le=200, description="magnitudes per direction in grid mode")
+    seed: int = 0
+    workers: int | None = Field(None, ge=1, description="local processes (default: every core)")
+    ray: str | None = Field(None, description="Ray address; 'auto' for a local Ray")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> RegionConfig:
+        if self.magnitude_min >= self.magnitude_max:
+            raise ValueError(
+                f"magnitude range: magnitude_min {self.magnitude_min} must be below "
+                f"magnitude_max {self.magnitude_max}"
+            )
+        if self.model is None and self.task is None:
+            raise ValueError("give a task id or a model file")
+        if self.model is not None and (self.push_body is None or self.fall is None):
+            raise ValueError("a model file needs push_body and fall")
+        if self.directions_deg is not None and len(self.directions_deg) == 0:
+            raise ValueError("directions_deg: the list is empty; expected at least one angle")
+        if self.sector_deg is not None and self.sector_deg[0] >= self.sector_deg[1]:
+            raise ValueError(
+                f"sector_deg {list(self.sector_deg)}: empty direction range; "
+                "expected [from, to] with from < to"
+            )
+        return self
+
+    def direction_angles_deg(self) -> list[float]:
+        if self.directions_deg is not None:
+            return [float(a) for a in self.directions_deg]
+        if self.sector_deg is not None:
+            lo, hi = self.sector_deg
+            if self.directions == 1:
+                return [(lo + hi) / 2]
+            return [float(a) for a in np.linspace(lo, hi, self.directions)]
+        return [360.0 * i / self.directions for i in range(self.directions)]
+
+    def full_circle(self) -> bool:
+        return self.directions_deg is None and self.sector_deg is None
+
+
+def validation_message(err: Exception) -> str:
+    """One line from a pydantic error: the key, the value, and what is allowed."""
+    from pydantic import ValidationError
+
+    if not isinstance(err, ValidationError):
+        return str(err)
+    parts = []
+    for e in err.errors():
+        key = ".".join(str(p) for p in e["loc"]) or "config"
+        msg = e["msg"].removeprefix("Value error, ")
+        if e["type"] == "extra_forbidden":
+            allowed = ", ".join(RegionConfig.model_fields)
+            parts.append(f"unknown key '{key}'; allowed keys: {allowed}")
+        elif key == "config":
+            parts.append(msg)
+        else:
+            parts.append(f"{key} = {e.get('input')!r}: {msg}")
+    return "; ".join(parts)
+
+
+def load_region_config(data: dict[str, Any]) -> RegionConfig:
+    from pydantic import ValidationError
+
+    try:
+        return RegionConfig(**data)
+    except ValidationError as err:
+        raise FallsafeError(validation_message(err)) from None

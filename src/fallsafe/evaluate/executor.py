@@ -1,0 +1,65 @@
+"""One executor for heavy evaluation: a local process pool by default, Ray when asked.
+
+Jobs are picklable (function, argument) pairs; results come back in job order, so a
+seeded computation gives the same answer with any number of workers.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any, TypeVar
+
+from fallsafe.errors import FallsafeError
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def default_workers() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def run_jobs(
+    fn: Callable[[T], R],
+    jobs: Sequence[T],
+    workers: int | None = None,
+    ray_address: str | None = None,
+) -> Iterator[R]:
+    """Yield fn(job) for each job, in order, as each completes in order.
+
+    workers: local processes (None: every core; 1: in this process, no pool).
+    ray_address: a Ray cluster address; 'auto' joins a running cluster or starts a local one.
+    """
+    if ray_address:
+        yield from _run_ray(fn, jobs, ray_address)
+        return
+    workers = default_workers() if workers is None else workers
+    if workers < 1:
+        raise FallsafeError(f"workers {workers}: expected >= 1")
+    if workers == 1 or len(jobs) <= 1:
+        for job in jobs:
+            yield fn(job)
+        return
+    # fork starts a worker in milliseconds; spawn where fork does not exist.
+    method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+    with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=mp.get_context(method)) as pool:
+        yield from pool.map(fn, jobs)
+
+
+def _run_ray(fn: Callable[[Any], Any], jobs: Sequence[Any], address: str) -> Iterator[Any]:
+    import ray
+
+    if not ray.is_initialized():
+        try:
+            ray.init(address=address, log_to_driver=False, include_dashboard=False)
+        except ConnectionError:
+            if address != "auto":
+                raise FallsafeError(f"no Ray cluster answers at '{address}'") from None
+            ray.init(log_to_driver=False, include_dashboard=False)
+    remote = ray.remote(fn)
+    refs = [remote.remote(job) for job in jobs]
+    for ref in refs:
+        yield ray.get(ref)

@@ -1,0 +1,60 @@
+"""Loading a trained Stable-Baselines3 policy as a controller with `act(observation)`."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from fallsafe.errors import FallsafeError
+
+ALGORITHMS = ("PPO", "TRPO", "SAC", "TD3", "A2C")
+
+
+class PolicyController:
+    """A deterministic SB3 policy."""
+
+    def __init__(self, model):
+        self.model = model
+
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        action, _ = self.model.predict(observation, deterministic=True)
+        return action
+
+
+def load_policy(path: str | Path) -> PolicyController:
+    """Load `path`: an SB3 .zip, or a fallsafe policy folder (manifest.json + policy.zip)."""
+    path = Path(path)
+    algorithm = None
+    if path.is_dir():
+        manifest = path / "manifest.json"
+        try:
+            algorithm = json.loads(manifest.read_text()).get("algorithm")
+        except (OSError, json.JSONDecodeError) as err:
+            raise FallsafeError(
+                f"policy folder '{path}': unreadable manifest.json ({err})"
+            ) from None
+        path = path / "policy.zip"
+    if not path.is_file():
+        raise FallsafeError(f"policy file '{path}' does not exist")
+    if not zipfile.is_zipfile(path):
+        raise FallsafeError(f"'{path}' is not a policy: expected a Stable-Baselines3 .zip file")
+    with zipfile.ZipFile(path) as z:
+        if "data" not in z.namelist():
+            raise FallsafeError(f"'{path}' is a zip but not a Stable-Baselines3 policy (no 'data')")
+    import sb3_contrib
+    import stable_baselines3
+
+    names = [algorithm] if algorithm else list(ALGORITHMS)
+    last = ""
+    for name in names:
+        cls = getattr(stable_baselines3, name, None) or getattr(sb3_contrib, name, None)
+        if cls is None:
+            continue
+        try:
+            return PolicyController(cls.load(path, device="cpu"))
+        except Exception as err:  # a wrong class or a corrupt file; try the next
+            last = str(err).splitlines()[0] if str(err) else type(err).__name__
+    raise FallsafeError(f"'{path}' does not load as a policy ({', '.join(names)}): {last}")

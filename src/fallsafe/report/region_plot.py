@@ -1,0 +1,82 @@
+"""Plot and write a stability region: region.json and region.png."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from fallsafe.evaluate.region import RegionResult
+
+
+def _atomic_write(path: Path, write) -> None:
+    """Write through a temporary file in the same folder, then rename over `path`."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def plot_region(result: RegionResult, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    angles = np.radians(result.directions_deg)
+    fig, ax = plt.subplots(figsize=(6, 6))
+    if result.grid_success is not None:
+        mags = np.asarray(result.grid_magnitudes_N)
+        for a, rates in zip(angles, result.grid_success, strict=True):
+            sc = ax.scatter(
+                mags * np.cos(a),
+                mags * np.sin(a),
+                c=rates,
+                cmap="RdYlGn",
+                vmin=0,
+                vmax=1,
+                s=25,
+                zorder=2,
+            )
+        fig.colorbar(sc, ax=ax, label="success rate", shrink=0.8)
+    f = np.asarray(result.max_force_N)
+    x, y = f * np.cos(angles), f * np.sin(angles)
+    if result.config.full_circle():
+        x, y = np.append(x, x[0]), np.append(y, y[0])
+    else:
+        x, y = np.concatenate([[0], x, [0]]), np.concatenate([[0], y, [0]])
+    ax.fill(x, y, alpha=0.25, color="tab:blue", zorder=1)
+    ax.plot(
+        x,
+        y,
+        "o-",
+        color="tab:blue",
+        zorder=3,
+        label=f"largest push survived ({result.config.duration:g} s)",
+    )
+    ax.axhline(0, color="grey", lw=0.5)
+    ax.axvline(0, color="grey", lw=0.5)
+    ax.set_xlabel("Fx (N), forward +")
+    ax.set_ylabel("Fy (N), left +")
+    ax.set_aspect("equal")
+    ax.set_title(f"{result.config.model or result.config.task}: area {result.area_N2:.0f} N²")
+    ax.legend(loc="lower left", fontsize=8)
+    _atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
+
+
+def write_region(result: RegionResult, out_dir: str | Path) -> tuple[Path, Path]:
+    out = Path(out_dir)
+    json_path, png_path = out / "region.json", out / "region.png"
+    text = json.dumps(result.to_json(), indent=2)
+    _atomic_write(json_path, lambda tmp: Path(tmp).write_text(text))
+    plot_region(result, png_path)
+    return json_path, png_path
