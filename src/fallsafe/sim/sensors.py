@@ -51,6 +51,8 @@ class DelayedSensor:
             self._rng = np.random.default_rng(seed)
 
     def observe(self, time: float, value: np.ndarray) -> np.ndarray:
+        if self.delay == 0.0 and self.noise_std == 0.0:
+            return value
         self._buffer.append((time, np.array(value, dtype=float)))
         # Keep the newest reading at least `delay` old; drop the ones before it.
         while len(self._buffer) > 1 and self._buffer[1][0] <= time - self.delay + 1e-12:

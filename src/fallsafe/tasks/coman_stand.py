@@ -76,41 +76,42 @@ class ComanStand(PushableEnv):
         self._foot_sites = np.array([m.site(s).id for s in FOOT_SITES])
         self._pelvis = m.body(coman.PELVIS).id
         self._stand = coman.stand_qpos(m)
+        self._stand_targets = self._stand[self._qadr]
         self._torque_limit = m.jnt_actfrcrange[joint_ids, 1].copy()
 
     def initial_qpos(self) -> np.ndarray:
         return self._stand
 
     def set_control(self, action: np.ndarray) -> None:
-        a = np.clip(action, -1.0, 1.0)
+        a = action.clip(-1.0, 1.0)
         if self._servos is not None:
-            self.data.ctrl[self._servos] = self._stand[self._qadr] + self.action_scale * a
+            self.data.ctrl[self._servos] = self._stand_targets + self.action_scale * a
         else:
             self.data.ctrl[self._motors] = self._torque_limit * a
 
     def support_centre(self) -> np.ndarray:
-        return self.data.site_xpos[self._foot_sites].mean(axis=0)
+        """Mean of the toe and heel points of both feet, world frame."""
+        return self.data.site_xpos[self._foot_sites].sum(axis=0) * 0.25
 
     def observe(self) -> np.ndarray:
         d = self.data
         mujoco.mj_subtreeVel(self.model, d)
-        com = d.subtree_com[self._pelvis] - self.support_centre()
+        # Kept for reward(), which follows observe() at every step.
+        self._com = d.subtree_com[self._pelvis] - self.support_centre()
+        self._com_vel = d.subtree_linvel[self._pelvis]
         return np.concatenate(
             [
                 d.qpos[self._qadr],
                 d.qvel[self._vadr],
-                d.qpos[2:3],
-                d.qpos[3:7],
+                d.qpos[2:7],
                 d.qvel[0:6],
-                com,
-                d.subtree_linvel[self._pelvis],
+                self._com,
+                self._com_vel,
             ]
         )
 
     def reward(self) -> float:
-        d = self.data
-        com = d.subtree_com[self._pelvis] - self.support_centre()
-        vel = d.subtree_linvel[self._pelvis]
+        com, vel = self._com, self._com_vel
         return 1.0 - self.w_p * float(com[:2] @ com[:2]) - self.w_d * float(vel @ vel)
 
 

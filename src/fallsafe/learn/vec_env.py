@@ -1,0 +1,139 @@
+"""N copies of a fallsafe task stepped in one process, served to Stable-Baselines3.
+
+Actions and observations are batched arrays; the physics of all copies runs in a thread
+pool (MuJoCo releases the GIL inside `mj_step`), and only the per-copy bookkeeping
+(observation, reward, fall test) runs in Python. Measured on 2 cores this beats
+subprocess vector envs, whose pipe round trip costs more than a step of the physics
+(`benchmarks/step_throughput.py`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from fallsafe.evaluate.executor import default_workers
+from fallsafe.tasks.base import PushableEnv
+
+
+class BatchedVecEnv(VecEnv):
+    """A VecEnv over `n` copies of a registered fallsafe task (or of `env_fns`' envs).
+
+    Episodes end on a fall (terminated) or after `max_episode_steps` (truncated, default:
+    the task's registered limit) and restart automatically, SB3-style: the returned
+    observation is the new episode's, the last one is in info["terminal_observation"].
+    """
+
+    def __init__(
+        self,
+        task: str | Sequence[Callable[[], PushableEnv]],
+        n: int = 8,
+        threads: int | None = None,
+        max_episode_steps: int | None = None,
+        seed: int | None = None,
+        **task_kwargs: Any,
+    ):
+        if isinstance(task, str):
+            spec = gym.spec(task)
+            envs = [gym.make(task, **task_kwargs).unwrapped for _ in range(n)]
+            limit = spec.max_episode_steps
+        else:
+            envs = [fn() for fn in task]
+            limit = None
+        self.envs: list[PushableEnv] = envs
+        self.max_episode_steps = max_episode_steps or limit or 1000
+        super().__init__(len(envs), envs[0].observation_space, envs[0].action_space)
+        self.threads = min(threads or default_workers(), len(envs))
+        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        chunk = -(-len(envs) // self.threads)
+        self._chunks = [envs[i : i + chunk] for i in range(0, len(envs), chunk)]
+        self._steps = np.zeros(len(envs), dtype=int)
+        self._actions: np.ndarray | None = None
+        self._seeds: list[int | None] = [None] * len(envs)
+        if seed is not None:
+            self.seed(seed)
+
+    # --- VecEnv API ---------------------------------------------------------------------
+    def reset(self) -> np.ndarray:
+        obs = []
+        for i, env in enumerate(self.envs):
+            o, _ = env.reset(seed=self._seeds[i])
+            self._seeds[i] = None
+            obs.append(o)
+        self._steps[:] = 0
+        return np.stack(obs)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self):
+        actions = self._actions
+        for env, action in zip(self.envs, actions, strict=True):
+            env.set_control(np.asarray(action, dtype=float))
+        if self._pool is None:
+            _advance(self.envs)
+        else:
+            list(self._pool.map(_advance, self._chunks))
+        n = self.num_envs
+        obs = np.empty((n, *self.observation_space.shape))
+        rewards = np.empty(n)
+        dones = np.zeros(n, dtype=bool)
+        infos: list[dict[str, Any]] = []
+        self._steps += 1
+        for i, env in enumerate(self.envs):
+            fallen = env.fall.fallen(env.model, env.data)
+            if fallen and env.fall_time is None:
+                env.fall_time = float(env.data.time)
+            obs[i] = env.sensor.observe(env.data.time, env.observe())
+            rewards[i] = env.reward()
+            truncated = bool(self._steps[i] >= self.max_episode_steps) and not fallen
+            info = env._info()
+            if fallen or truncated:
+                info["terminal_observation"] = obs[i].copy()
+                info["TimeLimit.truncated"] = truncated
+                obs[i], _ = env.reset()
+                self._steps[i] = 0
+                dones[i] = True
+            infos.append(info)
+        return obs, rewards, dones, infos
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+        for env in self.envs:
+            env.close()
+
+    def seed(self, seed: int | None = None) -> list[int | None]:
+        if seed is None:
+            return [None] * self.num_envs
+        self._seeds = [seed + i for i in range(self.num_envs)]
+        return list(self._seeds)
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        return [getattr(self.envs[i], attr_name) for i in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        for i in self._get_indices(indices):
+            setattr(self.envs[i], attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
+        return [
+            getattr(self.envs[i], method_name)(*method_args, **method_kwargs)
+            for i in self._get_indices(indices)
+        ]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [env.render() for env in self.envs]
+
+
+def _advance(envs: Sequence[PushableEnv]) -> None:
+    for env in envs:
+        env.advance(env.frame_skip)
