@@ -47,6 +47,8 @@ def balance_state(
 ) -> BalanceState:
     """COM state of the subtree at `root_body`; XcoM = COM + v / sqrt(g / l).
 
+    Needs positions and velocities computed (after mj_step or mj_forward).
+
     `l` is the pendulum length: `leg_length` if given, else the COM height.
     """
     mujoco.mj_subtreeVel(model, data)
