@@ -368,7 +368,7 @@ def _add_collision(body: mujoco.MjsBody, link: Link, s: float) -> None:
             name="head",
             type=mujoco.mjtGeom.mjGEOM_SPHERE,
             size=[0.065 * s, 0, 0],
-            pos=[-0.015 * s, 0, 0.27 * s],
+            pos=[-0.015 * s, 0, 0.215 * s],
         )
     elif name.endswith("thigh"):
         _add_capsule(body, (0, 0, -0.01 * s), (0, 0, -0.11 * s), 0.04 * s, f"{name}_geom")
