@@ -10,7 +10,7 @@ The robot stands on the floor at the origin, facing +x, with its left side to +y
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -247,18 +247,15 @@ STAND_POSE: dict[str, float] = {
 
 @dataclass
 class ComanOptions:
-    """What the builder varies. `length_scale` scales every link length (and inertia)."""
+    """What the builder varies. `length_scale` scales every link length (and inertia).
+
+    Masses, damping, torque limit, PD gains and friction are changed on the compiled
+    model by `fallsafe.params.apply_to_model`, not here.
+    """
 
     length_scale: float = 1.0
-    mass_scale: float = 1.0
     servo: bool = True  # PD position servos (kp, kd) beside the torque motors
-    kp: float = KP
-    kd: float = KD
-    torque_limit: float = TORQUE_LIMIT
-    joint_damping: float = 0.0
-    friction: float = 1.0
     timestep: float = TIMESTEP
-    extra: dict[str, float] = field(default_factory=dict)
 
 
 def _add_capsule(body: mujoco.MjsBody, start, end, radius: float, name: str) -> None:
@@ -285,13 +282,13 @@ def build_spec(options: ComanOptions | None = None) -> mujoco.MjSpec:
     floor = spec.worldbody.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[20.0, 20.0, 0.1]
     )
-    floor.friction = [o.friction, 0.005, 0.0001]
+    floor.friction = [1.0, 0.005, 0.0001]
     spec.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1])
 
     standing = _standing_height(s)
     pelvis = spec.worldbody.add_body(name=PELVIS, pos=[0.0, 0.0, standing])
     pelvis.add_freejoint(name="root")
-    _set_inertial(pelvis, PELVIS_MASS * o.mass_scale, PELVIS_COM, PELVIS_INERTIA, s, o.mass_scale)
+    _set_inertial(pelvis, PELVIS_MASS, PELVIS_COM, PELVIS_INERTIA, s)
     pelvis.add_geom(
         name="pelvis_geom",
         type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -304,16 +301,16 @@ def build_spec(options: ComanOptions | None = None) -> mujoco.MjSpec:
     for link in LINKS:
         parent = bodies[link.parent]
         body = parent.add_body(name=link.name, pos=[p * s for p in link.pos])
-        _set_inertial(body, link.mass * o.mass_scale, link.com, link.inertia, s, o.mass_scale)
+        _set_inertial(body, link.mass, link.com, link.inertia, s)
         if link.joint:
             body.add_joint(
                 name=link.joint,
                 type=mujoco.mjtJoint.mjJNT_HINGE,
                 axis=list(link.axis),
                 range=list(link.joint_range),
-                damping=o.joint_damping,
+                damping=0.0,
                 armature=0.01,
-                actfrcrange=[-o.torque_limit, o.torque_limit],
+                actfrcrange=[-TORQUE_LIMIT, TORQUE_LIMIT],
             )
         bodies[link.name] = body
         _add_collision(body, link, s)
@@ -323,14 +320,14 @@ def build_spec(options: ComanOptions | None = None) -> mujoco.MjSpec:
             name=f"{joint}_motor",
             target=joint,
             trntype=mujoco.mjtTrn.mjTRN_JOINT,
-            ctrlrange=[-o.torque_limit, o.torque_limit],
+            ctrlrange=[-TORQUE_LIMIT, TORQUE_LIMIT],
         )
     if o.servo:
         for joint in JOINTS:
             act = spec.add_actuator(
                 name=f"{joint}_servo", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT
             )
-            set_servo_gains(act, o.kp, o.kd)
+            set_servo_gains(act, KP, KD)
     return spec
 
 
@@ -347,11 +344,11 @@ def set_servo_gains(actuator, kp: float, kd: float) -> None:
         actuator.biastype = mujoco.mjtBias.mjBIAS_AFFINE
 
 
-def _set_inertial(body, mass, com, inertia, s, mass_scale) -> None:
+def _set_inertial(body, mass, com, inertia, s) -> None:
     body.mass = mass
     body.ipos = [c * s for c in com]
     # Inertia scales with mass and with length squared.
-    body.inertia = [i * s * s * mass_scale for i in inertia]
+    body.inertia = [i * s * s for i in inertia]
     body.explicitinertial = True
 
 

@@ -45,6 +45,7 @@ def apply_to_model(
         if target is Target.MASS_SCALE:
             model.body_mass[:] = nominal.body_mass * value
             model.body_inertia[:] = nominal.body_inertia * value
+            _update_subtree_mass(model)
         elif target is Target.JOINT_DAMPING:
             dofs = model.jnt_dofadr[hinges]
             model.dof_damping[dofs] = value
@@ -65,5 +66,15 @@ def apply_to_model(
         elif target is Target.GROUND_FRICTION:
             floor = model.geom_bodyid == 0
             model.geom_friction[floor, 0] = value
+            # Contacts take the larger friction of the two geoms unless one has priority.
+            model.geom_priority[floor] = model.geom_priority[~floor].max(initial=0) + 1
         else:  # pragma: no cover - every model-stage target is handled above
             raise AssertionError(target)
+
+
+def _update_subtree_mass(model: mujoco.MjModel) -> None:
+    """Recompute body_subtreemass, which the COM computation divides by."""
+    subtree = model.body_mass.copy()
+    for body in range(model.nbody - 1, 0, -1):
+        subtree[model.body_parentid[body]] += subtree[body]
+    model.body_subtreemass[:] = subtree
