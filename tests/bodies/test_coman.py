@@ -7,8 +7,11 @@ from fallsafe.bodies import coman
 
 def test_figures_of_the_coman_urdf():
     model = coman.build()
-    hinges = [model.joint(i).name for i in range(model.njnt)
-              if model.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE]
+    hinges = [
+        model.joint(i).name
+        for i in range(model.njnt)
+        if model.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE
+    ]
     assert len(hinges) == 23 and set(hinges) == set(coman.JOINTS)
     assert model.nv == 29  # 23 joints + 6-DoF floating base
     assert 28.0 < model.body_subtreemass[0] < 31.0
@@ -34,5 +37,6 @@ def test_length_scale_scales_the_body():
     data = mujoco.MjData(tall)
     data.qpos[:] = coman.stand_qpos(tall)
     mujoco.mj_forward(tall, data)
-    assert data.xpos[tall.body("pelvis").id][2] == pytest.approx(1.2 * coman.build().body(
-        "pelvis").pos[2], rel=0.01)
+    assert data.xpos[tall.body("pelvis").id][2] == pytest.approx(
+        1.2 * coman.build().body("pelvis").pos[2], rel=0.01
+    )

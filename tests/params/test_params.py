@@ -70,8 +70,9 @@ def test_space_ranges_sampling_and_normalised_view():
     b = space.sample(np.random.default_rng(1), "test")
     assert a == b
     assert 0.5 <= a["joint_damping"] <= 0.8 and 1.1 <= a["mass_scale"] <= 1.5
-    np.testing.assert_allclose(space.normalise({"joint_damping": 0.6, "mass_scale": 0.8}),
-                               [1.0, -1.0])
+    np.testing.assert_allclose(
+        space.normalise({"joint_damping": 0.6, "mass_scale": 0.8}), [1.0, -1.0]
+    )
     x = space.normalise(a)
     assert space.denormalise(x) == pytest.approx(a)
     assert space.subset(observable=True) == ["mass_scale"]

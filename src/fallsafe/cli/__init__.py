@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import sys
 
-import click
 import typer
+from typer.exceptions import TyperException
 
 from fallsafe.cli.evaluate import evaluate_app
 from fallsafe.cli.region import demo
@@ -43,9 +43,14 @@ def main(argv: list[str] | None = None) -> None:
     except FallsafeError as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
-    except click.exceptions.Abort:
+    except (typer.Abort, KeyboardInterrupt):
         print("aborted", file=sys.stderr)
         sys.exit(130)
-    except click.ClickException as err:
-        print(f"error: {err.format_message()}", file=sys.stderr)
+    except typer.Exit as err:
+        sys.exit(err.exit_code)
+    except TyperException as err:
+        if type(err).__name__ == "NoArgsIsHelpError":
+            return  # a bare `fallsafe` or group: typer has printed its help
+        message = err.format_message() if hasattr(err, "format_message") else str(err)
+        print(f"error: {message}", file=sys.stderr)
         sys.exit(2)

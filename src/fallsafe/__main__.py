@@ -1,0 +1,3 @@
+from fallsafe.cli import main
+
+main()

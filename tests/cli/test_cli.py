@@ -1,0 +1,194 @@
+import json
+import subprocess
+import sys
+import zipfile
+
+import pytest
+
+from fallsafe.cli import main
+
+QUICK = [
+    "--directions",
+    "3",
+    "--trials",
+    "1",
+    "--tolerance",
+    "20",
+    "--stay-up",
+    "1.0",
+    "--workers",
+    "1",
+]
+
+
+def _fails(argv, capsys, match):
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert match in err, err
+    return err
+
+
+def test_region_writes_json_and_png(tmp_path, capsys):
+    out = tmp_path / "r"
+    main(["evaluate", "region", *QUICK, "--out", str(out)])
+    data = json.loads((out / "region.json").read_text())
+    assert len(data["max_force_N"]) == 3 and data["area_N2"] > 0
+    assert (out / "region.png").stat().st_size > 1000
+    assert "largest push survived" in capsys.readouterr().out
+
+
+def test_yaml_config_overridden_by_flags(tmp_path):
+    cfg = tmp_path / "region.yaml"
+    cfg.write_text("directions: 5\ntrials: 1\ntolerance: 20\nstay_up: 0.5\nduration: 0.1\n")
+    out = tmp_path / "r"
+    main(
+        [
+            "evaluate",
+            "region",
+            "--config",
+            str(cfg),
+            "--directions",
+            "2",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+        ]
+    )
+    data = json.loads((out / "region.json").read_text())
+    assert data["directions_deg"] == [0.0, 180.0]
+    assert data["config"]["duration"] == 0.1
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["--push-body", "wing"], "push body 'wing' is not in the model"),
+        (["--sector", "10:10"], "empty direction range"),
+        (["--directions-deg", ","], "directions_deg: the list is empty"),
+        (["--magnitude", "50:10"], "magnitude_min 50.0 must be below magnitude_max 10.0"),
+        (["--magnitude", "fifty"], "expected LOW:HIGH"),
+        (["--fall", "sink:1"], "fall criterion 'sink:1' not understood"),
+        (["--trials", "0"], "trials = 0: Input should be greater than or equal to 1"),
+        (["--mode", "random"], "mode = 'random'"),
+        (["--directions", "many"], "Input should be a valid integer"),
+        (["--task", "fallsafe/Nothing-v0"], "task 'fallsafe/Nothing-v0'"),
+    ],
+)
+def test_bad_arguments(argv, match, tmp_path, capsys):
+    out = tmp_path / "r"
+    _fails(["evaluate", "region", *QUICK, *argv, "--out", str(out)], capsys, match)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("wings: 2\n", "unknown key 'wings'; allowed keys: task, model"),
+        ("directions: lots\n", "directions = 'lots': Input should be a valid integer"),
+        ("success_rate: 1.5\n", "success_rate = 1.5: Input should be less than or equal to 1"),
+        ("- a list\n", "expected a mapping"),
+        ("directions: [\n", "is not valid YAML"),
+    ],
+)
+def test_bad_config_files(text, match, tmp_path, capsys):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(text)
+    _fails(
+        ["evaluate", "region", "--config", str(cfg), "--out", str(tmp_path / "r")], capsys, match
+    )
+
+
+def test_model_file_that_does_not_load(tmp_path, capsys):
+    bad = tmp_path / "robot.xml"
+    bad.write_text("<mujoco><worldbody><body><geom type='blob'/></body></worldbody></mujoco>")
+    _fails(
+        [
+            "evaluate",
+            "region",
+            "--model",
+            str(bad),
+            "--push-body",
+            "b",
+            "--fall",
+            "tilt:b:45",
+            "--out",
+            str(tmp_path / "r"),
+        ],
+        capsys,
+        "does not load as MJCF/URDF",
+    )
+    _fails(
+        [
+            "evaluate",
+            "region",
+            "--model",
+            str(tmp_path / "none.xml"),
+            "--push-body",
+            "b",
+            "--fall",
+            "tilt:b:45",
+            "--out",
+            str(tmp_path / "r"),
+        ],
+        capsys,
+        "does not exist",
+    )
+
+
+def test_controller_file_that_is_not_a_policy(tmp_path, capsys):
+    text = tmp_path / "policy.txt"
+    text.write_text("not a policy")
+    _fails(
+        ["evaluate", "region", *QUICK, "--controller", str(text)],
+        capsys,
+        "is not a policy: expected a Stable-Baselines3 .zip",
+    )
+    corrupt = tmp_path / "policy.zip"
+    with zipfile.ZipFile(corrupt, "w") as z:
+        z.writestr("data", "{truncated")
+    _fails(
+        ["evaluate", "region", *QUICK, "--controller", str(corrupt)],
+        capsys,
+        "does not load as a policy",
+    )
+
+
+def test_failure_leaves_earlier_results_intact(tmp_path, capsys):
+    out = tmp_path / "r"
+    main(["evaluate", "region", *QUICK, "--out", str(out)])
+    before = (out / "region.json").read_bytes()
+    _fails(
+        ["evaluate", "region", *QUICK, "--magnitude", "9:1", "--out", str(out)], capsys, "magnitude"
+    )
+    assert (out / "region.json").read_bytes() == before
+    assert sorted(p.name for p in out.iterdir()) == ["region.json", "region.png"]
+
+
+@pytest.mark.parametrize("command", [[], ["demo"], ["evaluate"], ["evaluate", "region"], ["train"]])
+def test_help_says_what_and_shows_an_example(command, capsys):
+    main([*command, "--help"])
+    assert "Example" in capsys.readouterr().out
+
+
+def test_installed_command_prints_no_traceback(tmp_path):
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fallsafe",
+            "evaluate",
+            "region",
+            "--magnitude",
+            "5:1",
+            "--out",
+            str(tmp_path / "r"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 2
+    assert "Traceback" not in run.stderr and run.stderr.startswith("error: ")

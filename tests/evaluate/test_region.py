@@ -1,0 +1,104 @@
+import json
+
+import numpy as np
+import pytest
+
+from fallsafe.evaluate import RegionConfig, bisect_threshold, evaluate_region
+from fallsafe.evaluate.region import polygon_area
+from fallsafe.report.region_plot import write_region
+
+# Small and quick: the region of the standing humanoid, coarsely.
+QUICK = dict(directions=3, trials=2, tolerance=8.0, magnitude_max=120.0, stay_up=1.0)
+
+
+@pytest.mark.parametrize("threshold", [0.0, 13.37, 42.0, 99.0])
+def test_bisection_recovers_a_known_threshold(threshold):
+    calls = []
+
+    def survives(x):
+        calls.append(x)
+        return x <= threshold
+
+    found, seen = bisect_threshold(survives, 0.0, 100.0, tolerance=0.01)
+    assert found == pytest.approx(threshold, abs=0.01) and found <= threshold
+    assert len(seen) == len(calls) <= 2 + int(np.ceil(np.log2(100 / 0.01)))
+
+
+def test_bisection_at_the_ends():
+    assert bisect_threshold(lambda x: True, 1.0, 50.0, 0.1)[0] == 50.0
+    assert bisect_threshold(lambda x: False, 1.0, 50.0, 0.1)[0] == 0.0
+
+
+def test_polygon_area():
+    # A square of "radius" 1 at 4 directions has area 2; a half-circle sector closes at 0.
+    assert polygon_area([0, 90, 180, 270], [1, 1, 1, 1], closed=True) == pytest.approx(2.0)
+    assert polygon_area([0, 90], [1, 1], closed=False) == pytest.approx(0.5)
+
+
+def test_same_seed_gives_the_same_region_with_one_and_two_workers():
+    one = evaluate_region(RegionConfig(**QUICK, workers=1, seed=3))
+    again = evaluate_region(RegionConfig(**QUICK, workers=1, seed=3))
+    two = evaluate_region(RegionConfig(**QUICK, workers=2, seed=3))
+    assert one.max_force_N == again.max_force_N == two.max_force_N
+    assert all(f > 0 for f in one.max_force_N) and one.area_N2 > 0
+
+
+def test_pd_region_beats_zero_torque_and_is_written(tmp_path):
+    pd = evaluate_region(RegionConfig(**QUICK, workers=1))
+    zero = evaluate_region(
+        RegionConfig(**QUICK, workers=1, controller="zero", task_kwargs={"actuation": "torque"})
+    )
+    assert zero.max_force_N == [0.0, 0.0, 0.0]
+    json_path, png_path = write_region(pd, tmp_path)
+    data = json.loads(json_path.read_text())
+    for key in ("directions_deg", "max_force_N", "max_impulse_Ns", "area_N2", "config"):
+        assert key in data
+    assert data["max_impulse_Ns"] == pytest.approx([f * 0.2 for f in data["max_force_N"]])
+    assert png_path.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_grid_mode_rates_and_monotonicity_report():
+    cfg = RegionConfig(**{**QUICK, "directions": 2}, mode="both", grid_points=4, workers=1)
+    result = evaluate_region(cfg)
+    assert len(result.grid_success) == 2 and all(len(r) == 4 for r in result.grid_success)
+    for rates, best in zip(result.grid_success, result.max_force_N, strict=True):
+        assert rates[0] == 1.0  # no push: the agent stands
+        assert rates[-1] == 0.0 or best == cfg.magnitude_max
+    assert isinstance(result.monotonicity_violations_deg, list)
+
+
+def test_sector_and_explicit_directions():
+    assert RegionConfig(directions=3, sector_deg=(-45, 45)).direction_angles_deg() == [-45, 0, 45]
+    assert RegionConfig(directions_deg=[10, 20]).direction_angles_deg() == [10, 20]
+    assert RegionConfig(directions=4).direction_angles_deg() == [0, 90, 180, 270]
+
+
+def test_model_file_agent(tmp_path):
+    xml = tmp_path / "block.xml"
+    xml.write_text("""<mujoco><worldbody><geom type="plane" size="5 5 .1"/>
+      <body name="block" pos="0 0 0.5"><freejoint/>
+      <geom type="box" size=".05 .05 .5" mass="10"/></body></worldbody></mujoco>""")
+    cfg = RegionConfig(
+        task=None,
+        model=str(xml),
+        push_body="block",
+        fall="tilt:block:30",
+        controller="zero",
+        directions=2,
+        trials=1,
+        tolerance=2.0,
+        magnitude_max=400.0,
+        stay_up=1.0,
+        workers=1,
+    )
+    result = evaluate_region(cfg)
+    # A 10 kg, 1 m tall block pushed for 0.2 s at its middle: tips past 30 deg somewhere
+    # between nothing and 400 N, the same threshold both ways by symmetry.
+    assert 0 < result.max_force_N[0] < 400
+    assert result.max_force_N[0] == pytest.approx(result.max_force_N[1], abs=2.0)
+
+
+def test_ray_gives_the_same_region():
+    local = evaluate_region(RegionConfig(**QUICK, workers=1))
+    ray = evaluate_region(RegionConfig(**QUICK, ray="auto"))
+    assert ray.max_force_N == local.max_force_N
