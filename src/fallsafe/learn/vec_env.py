@@ -2,7 +2,8 @@
 
 Actions and observations are batched arrays; the physics of all copies runs in a thread
 pool (MuJoCo releases the GIL inside `mj_step`), and only the per-copy bookkeeping
-(observation, reward, fall test) runs in Python. Measured on 2 cores this beats
+(observation, reward, fall test) runs in Python, overlapping the other threads' physics.
+Measured on 2 cores this beats
 subprocess vector envs, whose pipe round trip costs more than a step of the physics
 (`benchmarks/step_throughput.py`).
 """
@@ -51,7 +52,9 @@ class BatchedVecEnv(VecEnv):
         self.threads = min(threads or default_workers(), len(envs))
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
         chunk = -(-len(envs) // self.threads)
-        self._chunks = [envs[i : i + chunk] for i in range(0, len(envs), chunk)]
+        self._index_chunks = [
+            range(i, min(i + chunk, len(envs))) for i in range(0, len(envs), chunk)
+        ]
         self._steps = np.zeros(len(envs), dtype=int)
         self._actions: np.ndarray | None = None
         self._seeds: list[int | None] = [None] * len(envs)
@@ -72,35 +75,40 @@ class BatchedVecEnv(VecEnv):
         self._actions = np.asarray(actions)
 
     def step_wait(self):
-        actions = self._actions
-        for env, action in zip(self.envs, actions, strict=True):
-            env.set_control(np.asarray(action, dtype=float))
-        if self._pool is None:
-            _advance(self.envs)
-        else:
-            list(self._pool.map(_advance, self._chunks))
         n = self.num_envs
-        obs = np.empty((n, *self.observation_space.shape))
-        rewards = np.empty(n)
-        dones = np.zeros(n, dtype=bool)
-        infos: list[dict[str, Any]] = []
+        self._obs = np.empty((n, *self.observation_space.shape))
+        self._rewards = np.empty(n)
+        self._dones = np.zeros(n, dtype=bool)
+        self._infos: list[dict[str, Any]] = [{} for _ in range(n)]
         self._steps += 1
-        for i, env in enumerate(self.envs):
+        # Each thread steps its own copies start to finish: while one runs Python
+        # bookkeeping (holding the GIL), the other runs MuJoCo (which releases it).
+        if self._pool is None:
+            self._step_chunk(range(n))
+        else:
+            list(self._pool.map(self._step_chunk, self._index_chunks))
+        return self._obs, self._rewards, self._dones, self._infos
+
+    def _step_chunk(self, indices) -> None:
+        for i in indices:
+            env = self.envs[i]
+            env.set_control(np.asarray(self._actions[i], dtype=float))
+            env.advance(env.frame_skip)
             fallen = env.fall.fallen(env.model, env.data)
             if fallen and env.fall_time is None:
                 env.fall_time = float(env.data.time)
-            obs[i] = env.sensor.observe(env.data.time, env.observe())
-            rewards[i] = env.reward()
+            obs = env.sensor.observe(env.data.time, env.observe())
+            self._rewards[i] = env.reward()
             truncated = bool(self._steps[i] >= self.max_episode_steps) and not fallen
             info = env._info()
             if fallen or truncated:
-                info["terminal_observation"] = obs[i].copy()
+                info["terminal_observation"] = np.array(obs)
                 info["TimeLimit.truncated"] = truncated
-                obs[i], _ = env.reset()
+                obs, _ = env.reset()
                 self._steps[i] = 0
-                dones[i] = True
-            infos.append(info)
-        return obs, rewards, dones, infos
+                self._dones[i] = True
+            self._obs[i] = obs
+            self._infos[i] = info
 
     def close(self) -> None:
         if self._pool is not None:
@@ -132,8 +140,3 @@ class BatchedVecEnv(VecEnv):
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         return [env.render() for env in self.envs]
-
-
-def _advance(envs: Sequence[PushableEnv]) -> None:
-    for env in envs:
-        env.advance(env.frame_skip)
