@@ -4,8 +4,9 @@
 (b) fallsafe's BatchedVecEnv (N copies in one process, physics in threads);
 (c) Stable-Baselines3's SubprocVecEnv of the same task (one process per copy).
 
-All in env steps per second (one env step = frame_skip physics steps). Ratios b/a and
-b/c go to benchmarks/results/step_throughput.json. Targets: b/a >= 0.8, b/c >= 3.
+All in env steps per second (one env step = frame_skip physics steps), at the task's
+default control rate (frame_skip 5, 100 Hz) and at 50 Hz. Ratios b/a and b/c go to
+benchmarks/results/step_throughput.json. Targets: b/a >= 0.8, b/c >= 3.
 
     python benchmarks/step_throughput.py --envs 16 --steps 300
 """
@@ -27,8 +28,8 @@ from fallsafe.learn.vec_env import BatchedVecEnv
 TASK = "fallsafe/ComanStand-v0"
 
 
-def physics_alone(n: int, steps: int, threads: int, seed: int) -> float:
-    env = gym.make(TASK).unwrapped
+def physics_alone(n: int, steps: int, threads: int, seed: int, frame_skip: int) -> float:
+    env = gym.make(TASK, frame_skip=frame_skip).unwrapped
     env.reset(seed=seed)
     model, frame_skip = env.model, env.frame_skip
     state_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -61,10 +62,12 @@ def step_vec(vec, n: int, steps: int, seed: int) -> float:
     return n * steps / elapsed
 
 
-def make_subproc(n: int):
+def make_subproc(n: int, frame_skip: int):
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    return SubprocVecEnv([lambda: gym.make(TASK) for _ in range(n)], start_method="fork")
+    return SubprocVecEnv(
+        [lambda: gym.make(TASK, frame_skip=frame_skip) for _ in range(n)], start_method="fork"
+    )
 
 
 def main() -> None:
@@ -73,36 +76,61 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--frame-skip",
+        type=int,
+        nargs="+",
+        default=[5, 10],
+        help="physics steps per env step; the first is the headline (task default)",
+    )
     args = parser.parse_args()
     threads = default_workers()
-    rows = {"a_physics_alone": [], "b_batched_vec_env": [], "c_subproc_vec_env": []}
-    # Interleave the three so machine noise hits each alike.
-    for r in range(args.repeats):
-        rows["a_physics_alone"].append(physics_alone(args.envs, args.steps, threads, args.seed + r))
-        vec = BatchedVecEnv(TASK, n=args.envs, threads=threads, seed=args.seed + r)
-        rows["b_batched_vec_env"].append(step_vec(vec, args.envs, args.steps, args.seed + r))
-        rows["c_subproc_vec_env"].append(
-            step_vec(make_subproc(args.envs), args.envs, args.steps, args.seed + r)
-        )
-    best = {k: max(v) for k, v in rows.items()}
-    result = {
+    result: dict = {
         "budget": {
             "envs": args.envs,
             "steps": args.steps,
             "repeats": args.repeats,
             "threads": threads,
-            "frame_skip": gym.make(TASK).unwrapped.frame_skip,
+            "frame_skips": args.frame_skip,
         },
-        "env_steps_per_s": rows,
-        "best_env_steps_per_s": best,
-        "ratio_b_over_a": best["b_batched_vec_env"] / best["a_physics_alone"],
-        "ratio_b_over_c": best["b_batched_vec_env"] / best["c_subproc_vec_env"],
         "targets": {"b_over_a": 0.8, "b_over_c": 3.0},
+        "by_frame_skip": {},
     }
+    for frame_skip in args.frame_skip:
+        rows = {"a_physics_alone": [], "b_batched_vec_env": [], "c_subproc_vec_env": []}
+        # Interleave the three so machine noise hits each alike.
+        for r in range(args.repeats):
+            seed = args.seed + r
+            rows["a_physics_alone"].append(
+                physics_alone(args.envs, args.steps, threads, seed, frame_skip)
+            )
+            vec = BatchedVecEnv(
+                TASK, n=args.envs, threads=threads, seed=seed, frame_skip=frame_skip
+            )
+            rows["b_batched_vec_env"].append(step_vec(vec, args.envs, args.steps, seed))
+            rows["c_subproc_vec_env"].append(
+                step_vec(make_subproc(args.envs, frame_skip), args.envs, args.steps, seed)
+            )
+        best = {k: max(v) for k, v in rows.items()}
+        result["by_frame_skip"][str(frame_skip)] = {
+            "env_steps_per_s": rows,
+            "best_env_steps_per_s": best,
+            "ratio_b_over_a": best["b_batched_vec_env"] / best["a_physics_alone"],
+            "ratio_b_over_c": best["b_batched_vec_env"] / best["c_subproc_vec_env"],
+        }
+    # The task's default control rate is the headline.
+    default = result["by_frame_skip"][str(args.frame_skip[0])]
+    result["ratio_b_over_a"] = default["ratio_b_over_a"]
+    result["ratio_b_over_c"] = default["ratio_b_over_c"]
     from _common import write
 
     path = write("step_throughput.json", result)
-    print({k: round(v, 3) for k, v in result.items() if k.startswith("ratio")}, best, "->", path)
+    for fs, row in result["by_frame_skip"].items():
+        print(
+            f"frame_skip {fs}: b/a {row['ratio_b_over_a']:.2f}, b/c {row['ratio_b_over_c']:.2f},",
+            {k: round(v) for k, v in row["best_env_steps_per_s"].items()},
+        )
+    print("->", path)
 
 
 if __name__ == "__main__":
