@@ -40,6 +40,26 @@ def test_region_writes_json_and_png(tmp_path, capsys):
     assert "largest push survived" in capsys.readouterr().out
 
 
+def test_task_args_reach_the_task(tmp_path):
+    out = tmp_path / "r"
+    main(
+        [
+            "evaluate",
+            "region",
+            *QUICK,
+            "--controller",
+            "zero",
+            "--task-arg",
+            "actuation=torque",
+            "--out",
+            str(out),
+        ]
+    )
+    data = json.loads((out / "region.json").read_text())
+    assert data["config"]["task_kwargs"] == {"actuation": "torque"}
+    assert data["max_force_N"] == [0.0, 0.0, 0.0]  # no torque: falls without a push
+
+
 def test_yaml_config_overridden_by_flags(tmp_path):
     cfg = tmp_path / "region.yaml"
     cfg.write_text("directions: 5\ntrials: 1\ntolerance: 20\nstay_up: 0.5\nduration: 0.1\n")
@@ -76,6 +96,8 @@ def test_yaml_config_overridden_by_flags(tmp_path):
         (["--mode", "random"], "mode = 'random'"),
         (["--directions", "many"], "Input should be a valid integer"),
         (["--task", "fallsafe/Nothing-v0"], "task 'fallsafe/Nothing-v0'"),
+        (["--task-arg", "wings=2"], "unexpected keyword argument 'wings'"),
+        (["--task-arg", "actuation"], "expected KEY=VALUE"),
     ],
 )
 def test_bad_arguments(argv, match, tmp_path, capsys):

@@ -59,3 +59,20 @@ def test_same_seed_same_episode():
 def test_bad_actuation():
     with pytest.raises(FallsafeError, match="actuation"):
         gym.make("fallsafe/ComanStand-v0", actuation="magic")
+
+
+def test_observation_noise_and_delay_touch_only_what_the_agent_sees():
+    def run(**kwargs):
+        env = gym.make("fallsafe/ComanStand-v0", **kwargs).unwrapped
+        obs, _ = env.reset(seed=2)
+        for _ in range(10):
+            obs, *_ = env.step(np.zeros(23))
+        return obs, env.data.qpos.copy()
+
+    clean, qpos = run()
+    noisy, noisy_qpos = run(obs_noise=0.01)
+    late, _ = run(params={"sensor_delay": 0.05})
+    np.testing.assert_array_equal(qpos, noisy_qpos)  # open loop: same physics
+    assert 0.003 < np.std(noisy - clean) < 0.03
+    np.testing.assert_array_equal(noisy, run(obs_noise=0.01)[0])  # seeded
+    assert np.max(np.abs(late - clean)) > 1e-3

@@ -212,12 +212,13 @@ _RIGHT_ARM = [
         (4.3e-3, 4.3e-3, 2.6e-4),
     ),
 ]
+# In MuJoCo's depth-first body order, so JOINTS is also the order of qpos and qvel.
 LINKS: list[Link] = (
     _WAIST
-    + _RIGHT_LEG
-    + _mirror(_RIGHT_LEG, "right", "left")
     + _RIGHT_ARM
     + _mirror(_RIGHT_ARM, "right", "left")
+    + _RIGHT_LEG
+    + _mirror(_RIGHT_LEG, "right", "left")
 )
 PELVIS_MASS = 1.8009
 PELVIS_COM = (-0.0264, -0.0006, 0.0526)

@@ -23,6 +23,16 @@ def _range(text: str, name: str) -> tuple[float, float]:
     return lo, hi
 
 
+def _task_args(items: list[str]) -> dict[str, Any]:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise FallsafeError(f"--task-arg '{item}': expected KEY=VALUE, e.g. actuation=torque")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
 def _read_yaml(path: Path) -> dict[str, Any]:
     try:
         data = yaml.safe_load(path.read_text())
@@ -101,6 +111,9 @@ def region(
     seed: int = typer.Option(None, help="seed of the initial-state noise [0]"),
     workers: int = typer.Option(None, help="local processes [every core]"),
     ray: str = typer.Option(None, "--ray", help="Ray address; 'auto' for a local Ray"),
+    task_arg: list[str] = typer.Option(
+        None, "--task-arg", help="task option KEY=VALUE, repeatable, e.g. actuation=torque"
+    ),
     out: Path = typer.Option(Path("runs/region"), help="folder for region.json and region.png"),
 ) -> None:
     """Measure an agent's stability region: the largest push survived per direction.
@@ -139,6 +152,8 @@ def region(
             ) from None
     if magnitude is not None:
         overrides["magnitude_min"], overrides["magnitude_max"] = _range(magnitude, "--magnitude")
+    if task_arg:
+        settings["task_kwargs"] = {**settings.get("task_kwargs", {}), **_task_args(task_arg)}
     settings.update({k: v for k, v in overrides.items() if v is not None})
     if model is not None and task is None:
         settings["task"] = None  # a model file replaces the default task

@@ -17,6 +17,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from fallsafe.errors import FallsafeError
 from fallsafe.evaluate.config import RegionConfig
 from fallsafe.evaluate.executor import run_jobs
 from fallsafe.sim.push import Push
@@ -34,13 +35,9 @@ def make_agent(config: RegionConfig) -> PushableEnv:
         kwargs["fall"] = config.fall
     try:
         env = gym.make(config.task, **kwargs).unwrapped
-    except gym.error.Error as err:
-        from fallsafe.errors import FallsafeError
-
+    except (gym.error.Error, TypeError) as err:
         raise FallsafeError(f"task '{config.task}': {err}") from None
     if not isinstance(env, PushableEnv):
-        from fallsafe.errors import FallsafeError
-
         raise FallsafeError(f"task '{config.task}' cannot be pushed (not a fallsafe task)")
     return env
 

@@ -40,11 +40,15 @@ class PushableEnv(gym.Env):
         params: Mapping[str, float] | None = None,
         init_noise: float = 0.01,
         render_mode: str | None = None,
+        obs_noise: float = 0.0,
     ):
         if frame_skip < 1:
             raise FallsafeError(f"frame_skip {frame_skip}: expected an integer >= 1")
         self.frame_skip = int(frame_skip)
         self.init_noise = float(init_noise)
+        if obs_noise < 0:
+            raise FallsafeError(f"obs_noise {obs_noise}: expected >= 0")
+        self.obs_noise = float(obs_noise)
         self.render_mode = render_mode
         self.fall_criterion = (
             fall
@@ -91,7 +95,9 @@ class PushableEnv(gym.Env):
         apply_to_model(self.model, self.nominal_model, stages[Stage.MODEL])
         self.data = mujoco.MjData(self.model)
         self._bind()
-        self.sensor = DelayedSensor(delay=stages[Stage.TASK].get("sensor_delay", 0.0))
+        self.sensor = DelayedSensor(
+            delay=stages[Stage.TASK].get("sensor_delay", 0.0), noise_std=self.obs_noise
+        )
         self._params = dict(values)
 
     @property

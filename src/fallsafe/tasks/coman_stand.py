@@ -38,13 +38,14 @@ class ComanStand(PushableEnv):
         w_p: float = 1.0,
         w_d: float = 0.1,
         render_mode: str | None = None,
+        obs_noise: float = 0.0,
     ):
         if actuation not in ("pd", "torque"):
             raise FallsafeError(f"actuation '{actuation}': expected 'pd' or 'torque'")
         self.actuation = actuation
         self.action_scale = float(action_scale)
         self.w_p, self.w_d = w_p, w_d
-        super().__init__(frame_skip, fall, params, init_noise, render_mode)
+        super().__init__(frame_skip, fall, params, init_noise, render_mode, obs_noise)
         n = len(coman.JOINTS)
         self.action_space = _box(-1.0, 1.0, n)
         self.layout = _layout(n)
@@ -67,9 +68,11 @@ class ComanStand(PushableEnv):
         joint_ids = [m.joint(j).id for j in coman.JOINTS]
         self._qadr = m.jnt_qposadr[joint_ids]
         self._vadr = m.jnt_dofadr[joint_ids]
-        self._motors = np.array([m.actuator(f"{j}_motor").id for j in coman.JOINTS])
+        # The builder orders the joints as qpos, so observations are plain slices.
+        assert np.all(np.diff(self._qadr) == 1) and self._qadr[0] == 7
+        self._motors = _as_slice([m.actuator(f"{j}_motor").id for j in coman.JOINTS])
         self._servos = (
-            np.array([m.actuator(f"{j}_servo").id for j in coman.JOINTS])
+            _as_slice([m.actuator(f"{j}_servo").id for j in coman.JOINTS])
             if self.actuation == "pd"
             else None
         )
@@ -99,20 +102,21 @@ class ComanStand(PushableEnv):
         # Kept for reward(), which follows observe() at every step.
         self._com = d.subtree_com[self._pelvis] - self.support_centre()
         self._com_vel = d.subtree_linvel[self._pelvis]
+        # joint angles, joint velocities, pelvis height and quaternion, pelvis velocities
         return np.concatenate(
-            [
-                d.qpos[self._qadr],
-                d.qvel[self._vadr],
-                d.qpos[2:7],
-                d.qvel[0:6],
-                self._com,
-                self._com_vel,
-            ]
+            [d.qpos[7:], d.qvel[6:], d.qpos[2:7], d.qvel[:6], self._com, self._com_vel]
         )
 
     def reward(self) -> float:
         com, vel = self._com, self._com_vel
         return 1.0 - self.w_p * float(com[:2] @ com[:2]) - self.w_d * float(vel @ vel)
+
+
+def _as_slice(ids: list[int]) -> slice:
+    """Consecutive actuator ids as a slice: writing ctrl through it costs no fancy indexing."""
+    if ids != list(range(ids[0], ids[0] + len(ids))):
+        raise AssertionError(f"actuators {ids} are not consecutive")
+    return slice(ids[0], ids[0] + len(ids))
 
 
 def _layout(n: int) -> dict[str, slice]:

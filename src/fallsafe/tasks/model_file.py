@@ -41,11 +41,12 @@ class ModelFileTask(PushableEnv):
         params: Mapping[str, float] | None = None,
         init_noise: float = 0.01,
         render_mode: str | None = None,
+        obs_noise: float = 0.0,
     ):
         self.model_path = model
         self.push_body = push_body
         self.feet = tuple(feet)
-        super().__init__(frame_skip, fall, params, init_noise, render_mode)
+        super().__init__(frame_skip, fall, params, init_noise, render_mode, obs_noise)
         if mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, push_body) < 0:
             names = [self.model.body(i).name for i in range(1, self.model.nbody)]
             raise FallsafeError(f"push body '{push_body}' is not in '{model}'; bodies: {names}")
