@@ -92,18 +92,11 @@ class BatchedVecEnv(VecEnv):
     def _step_chunk(self, indices) -> None:
         for i in indices:
             env = self.envs[i]
-            env.set_control(np.asarray(self._actions[i], dtype=float))
-            env.advance(env.frame_skip)
-            fallen = env.fall.fallen(env.model, env.data)
-            if fallen and env.fall_time is None:
-                env.fall_time = float(env.data.time)
-            obs = env.sensor.observe(env.data.time, env.observe())
-            self._rewards[i] = env.reward()
-            truncated = bool(self._steps[i] >= self.max_episode_steps) and not fallen
-            info = env._info()
-            if fallen or truncated:
+            obs, self._rewards[i], terminated, truncated, info = env.step(self._actions[i])
+            truncated = truncated or (self._steps[i] >= self.max_episode_steps and not terminated)
+            if terminated or truncated:
                 info["terminal_observation"] = np.array(obs)
-                info["TimeLimit.truncated"] = truncated
+                info["TimeLimit.truncated"] = bool(truncated)
                 obs, _ = env.reset()
                 self._steps[i] = 0
                 self._dones[i] = True

@@ -32,6 +32,8 @@ class PushableEnv(gym.Env):
     push_body: str = ""
     #: bodies allowed to touch the floor under a `contact:nonfoot` criterion
     feet: tuple[str, ...] = ()
+    #: the task's own episode length, s (None: left to a TimeLimit wrapper)
+    episode_seconds: float | None = None
 
     def __init__(
         self,
@@ -150,7 +152,18 @@ class PushableEnv(gym.Env):
         if fallen and self.fall_time is None:
             self.fall_time = float(self.data.time)
         obs = self.sensor.observe(self.data.time, self.observe())
-        return obs, float(self.reward()), fallen, False, self._info()
+        reward = float(self.reward())
+        truncated = (
+            not fallen
+            and self.episode_seconds is not None
+            and self.data.time >= self.episode_seconds - 1e-9
+        )
+        if fallen or truncated:
+            self.end_episode(success=not fallen)
+        return obs, reward, fallen, truncated, self._info()
+
+    def end_episode(self, success: bool) -> None:
+        """Called once when the task ends an episode itself (a fall, or its own time limit)."""
 
     def advance(self, nstep: int) -> None:
         """Step the physics `nstep` times, switching push forces exactly at their bounds."""

@@ -1,0 +1,190 @@
+"""fallsafe/ComanBalance-v0: push recovery of the standing COMAN-like humanoid with a
+model-based balance controller and a learned residual (thesis 3.2).
+
+Torque at every joint (the thesis's torque equation in 3.2):
+
+    tau = PD(q_target - q)   toward the standing pose, shoulders offset by the policy
+        + tau_model          the LQR's ankle and hip torques (model_based="lqr")
+        + tau_policy         the policy's offsets at the hips and ankles
+
+Action (12 in [-1, 1], `ACTION_NAMES`): hip and ankle torque offsets, pitch and roll,
+left and right (times `torque_scale` N m), then shoulder pitch and roll target offsets
+(times `target_scale` rad). Observation: COM minus centre of support (3), COM velocity (3),
+joint angles (23). Reward: alive bonus - w_p |C - C_target|^2 - w_d |Cdot|^2; the
+thesis's reward (no bonus) is in info["thesis_reward"]. Each episode's push, on the torso
+for `push_duration` s, comes from `push_sampler` (fallsafe.learn.push_sampling) unless
+reset() is given pushes. Success: the COM still above the fall height at the episode's end.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import mujoco
+import numpy as np
+
+from fallsafe.bodies import coman
+from fallsafe.control.lqr import InvertedPendulum, LQRBalance, tilt_state
+from fallsafe.errors import FallsafeError
+from fallsafe.sim.push import Push
+from fallsafe.tasks.coman_stand import ComanStand, _box
+
+TORQUE_JOINTS = (
+    "left_hip_pitch",
+    "right_hip_pitch",
+    "left_hip_roll",
+    "right_hip_roll",
+    "left_ankle_pitch",
+    "right_ankle_pitch",
+    "left_ankle_roll",
+    "right_ankle_roll",
+)
+TARGET_JOINTS = (
+    "left_shoulder_pitch",
+    "right_shoulder_pitch",
+    "left_shoulder_roll",
+    "right_shoulder_roll",
+)
+ACTION_NAMES = TORQUE_JOINTS + TARGET_JOINTS
+
+
+class ComanBalance(ComanStand):
+    def __init__(
+        self,
+        model_based: Literal["lqr", "none"] = "lqr",
+        Q: Sequence[float] = (1000.0, 1000.0, 10.0, 10.0),
+        R: Sequence[float] = (0.005, 0.005),
+        push_sampler: Any = None,
+        push_onset: float = 0.5,
+        push_duration: float = 0.2,
+        episode_seconds: float = 3.0,
+        torque_scale: float = 10.0,
+        target_scale: float = 0.5,
+        alive_bonus: float = 1.0,
+        w_p: float = 1.0,
+        w_d: float = 0.1,
+        fall: str = "height:com:0.3",
+        **kwargs: Any,
+    ):
+        if model_based not in ("lqr", "none"):
+            raise FallsafeError(f"model_based '{model_based}': expected 'lqr' or 'none'")
+        self.model_based = model_based
+        self.Q, self.R = tuple(Q), tuple(R)
+        self.push_sampler = push_sampler
+        self.push_onset, self.push_duration = push_onset, push_duration
+        self.episode_seconds = episode_seconds
+        self.torque_scale, self.target_scale = torque_scale, target_scale
+        self.alive_bonus = alive_bonus
+        self._sampled_direction: float | None = None
+        super().__init__(actuation="pd", fall=fall, w_p=w_p, w_d=w_d, **kwargs)
+        self.action_space = _box(-1.0, 1.0, len(ACTION_NAMES))
+        n = len(coman.JOINTS)
+        self.layout = {"com": slice(0, 3), "com_vel": slice(3, 6), "joint_pos": slice(6, 6 + n)}
+        self.observation_space = _box(-np.inf, np.inf, 6 + n)
+
+    @property
+    def action_names(self) -> tuple[str, ...]:
+        return ACTION_NAMES
+
+    def _bind(self) -> None:
+        super()._bind()
+        m, d = self.model, mujoco.MjData(self.model)
+        d.qpos[:] = self._stand
+        mujoco.mj_forward(m, d)
+        # The pendulum, and the COM's place over the feet that balance returns it to.
+        self._ankles = [m.body(f"{side}_ankle_roll_link").id for side in ("left", "right")]
+        pivot = d.xpos[self._ankles].mean(axis=0)
+        self.pendulum = InvertedPendulum.of(m, d, self._pelvis, pivot)
+        feet = d.site_xpos[self._foot_sites].sum(axis=0) * 0.25
+        self.com_target = d.subtree_com[self._pelvis] - feet
+        joint = {name: i for i, name in enumerate(coman.JOINTS)}
+        # The ankles take what their two motors can give; the hips the rest. Capping the
+        # ankles at the sole's centre-of-pressure limit instead (m g x 7 cm) measured worse:
+        # 20 N backward and 36 N forward against 36 and 76 (Q = diag(1000, 1000, 10, 10)).
+        ankle_max = 2 * self._torque_limit[joint["left_ankle_pitch"]]
+        self.lqr = LQRBalance(self.pendulum, self.Q, self.R, ankle_limit=(ankle_max, ankle_max))
+        self._torque_dofs = np.array([joint[j] for j in TORQUE_JOINTS])
+        self._target_dofs = np.array([joint[j] for j in TARGET_JOINTS])
+        self._ankle_pitch = [joint["left_ankle_pitch"], joint["right_ankle_pitch"]]
+        self._ankle_roll = [joint["left_ankle_roll"], joint["right_ankle_roll"]]
+        self._hip_pitch = [joint["left_hip_pitch"], joint["right_hip_pitch"]]
+        self._hip_roll = [joint["left_hip_roll"], joint["right_hip_roll"]]
+
+    # --- the torque equation ------------------------------------------------------------
+    def model_torque(self) -> np.ndarray:
+        """The model-based controller's joint torques (23, in JOINTS order), N m."""
+        tau = np.zeros(len(coman.JOINTS))
+        if self.model_based == "none":
+            return tau
+        d = self.data
+        com = d.subtree_com[self._pelvis] - self.support_centre() - self.com_target
+        state = tilt_state(com, d.subtree_linvel[self._pelvis], self.pendulum.com_height)
+        ankle, hip = self.lqr.split(self.lqr.body_torque(state))
+        # A joint pushes its child (the foot, the thigh) one way and the body above the
+        # other: to put torque u on the body, each of the two joints gives -u / 2.
+        tau[self._ankle_pitch] = -ankle[0] / 2
+        tau[self._ankle_roll] = -ankle[1] / 2
+        tau[self._hip_pitch] = -hip[0] / 2
+        tau[self._hip_roll] = -hip[1] / 2
+        return tau
+
+    def compose(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(servo targets, motor torques) for an action, both in JOINTS order."""
+        a = np.clip(action, -1.0, 1.0)
+        targets = self._stand_targets.copy()
+        targets[self._target_dofs] += self.target_scale * a[len(TORQUE_JOINTS) :]
+        torques = self.model_torque()
+        torques[self._torque_dofs] += self.torque_scale * a[: len(TORQUE_JOINTS)]
+        return targets, torques
+
+    def set_control(self, action: np.ndarray) -> None:
+        mujoco.mj_subtreeVel(self.model, self.data)
+        targets, torques = self.compose(action)
+        self.data.ctrl[self._servos] = targets
+        self.data.ctrl[self._motors] = torques
+
+    # --- episodes -----------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        options = dict(options or {})
+        self._sampled_direction = None
+        if "pushes" not in options and self.push_sampler is not None:
+            super().reset(seed=seed)  # seeds np_random for the sampler
+            direction, magnitude = self.push_sampler.sample(self.np_random)
+            self._sampled_direction = direction
+            options["pushes"] = [
+                Push(coman.TORSO, direction, magnitude, self.push_duration, self.push_onset)
+            ]
+            seed = None
+        return super().reset(seed=seed, options=options)
+
+    def end_episode(self, success: bool) -> None:
+        if self._sampled_direction is not None:
+            self.push_sampler.record(self._sampled_direction, success)
+            self._sampled_direction = None
+
+    def observe(self) -> np.ndarray:
+        d = self.data
+        mujoco.mj_subtreeVel(self.model, d)
+        self._com = d.subtree_com[self._pelvis] - self.support_centre()
+        self._com_vel = d.subtree_linvel[self._pelvis]
+        return np.concatenate([self._com, self._com_vel, d.qpos[7:]])
+
+    def thesis_reward(self) -> float:
+        err = self._com - self.com_target
+        return -self.w_p * float(err @ err) - self.w_d * float(self._com_vel @ self._com_vel)
+
+    def reward(self) -> float:
+        return self.alive_bonus + self.thesis_reward()
+
+    def _info(self) -> dict[str, Any]:
+        info = super()._info()
+        if hasattr(self, "_com"):
+            info["thesis_reward"] = self.thesis_reward()
+        return info
+
+
+def lqr_table_row(Q: Sequence[float], R: Sequence[float] = (0.005, 0.005)) -> dict[str, Any]:
+    """The LQR gain of the COMAN-like humanoid's pendulum for one weighting."""
+    env = ComanBalance(Q=Q, R=R)
+    return {"Q": list(Q), "R": list(R), "K": env.lqr.K.tolist(), "pendulum": vars(env.pendulum)}
