@@ -9,6 +9,7 @@ from typer.exceptions import TyperException
 
 from fallsafe.cli.evaluate import evaluate_app
 from fallsafe.cli.region import demo
+from fallsafe.cli.train import train_app
 from fallsafe.errors import FallsafeError
 
 app = typer.Typer(
@@ -20,18 +21,6 @@ app = typer.Typer(
 )
 app.command("demo")(demo)
 app.add_typer(evaluate_app, name="evaluate")
-
-train_app = typer.Typer(
-    help="Train a method's policy (methods arrive with their issues: falling, balance, "
-    "relay, assist, transfer).\n\nExample: fallsafe train --help",
-    no_args_is_help=True,
-)
-
-
-@train_app.callback()
-def _train() -> None:
-    """Train a method's policy."""
-
 
 app.add_typer(train_app, name="train")
 

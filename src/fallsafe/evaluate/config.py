@@ -72,7 +72,7 @@ class RegionConfig(BaseModel):
         return self.directions_deg is None and self.sector_deg is None
 
 
-def validation_message(err: Exception) -> str:
+def validation_message(err: Exception, schema: type[BaseModel] | None = None) -> str:
     """One line from a pydantic error: the key, the value, and what is allowed."""
     from pydantic import ValidationError
 
@@ -83,7 +83,7 @@ def validation_message(err: Exception) -> str:
         key = ".".join(str(p) for p in e["loc"]) or "config"
         msg = e["msg"].removeprefix("Value error, ")
         if e["type"] == "extra_forbidden":
-            allowed = ", ".join(RegionConfig.model_fields)
+            allowed = ", ".join((schema or RegionConfig).model_fields)
             parts.append(f"unknown key '{key}'; allowed keys: {allowed}")
         elif key == "config":
             parts.append(msg)

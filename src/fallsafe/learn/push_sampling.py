@@ -96,8 +96,8 @@ class AdaptivePushSampler:
     @property
     def directions(self) -> np.ndarray:
         """The vertices' directions, evenly spaced over the sector (radians)."""
-        if self.full_circle:
-            return self.direction_low + 2 * np.pi * np.arange(self.vertices) / self.vertices
+        if self.full_circle:  # 0 (forward), 2 pi / M, ... as the region evaluator's
+            return 2 * np.pi * np.arange(self.vertices) / self.vertices
         if self.vertices == 1:
             return np.array([(self.direction_low + self.direction_high) / 2])
         return np.linspace(self.direction_low, self.direction_high, self.vertices)

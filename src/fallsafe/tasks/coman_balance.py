@@ -9,11 +9,11 @@ Torque at every joint (the thesis's torque equation in 3.2):
 
 Action (12 in [-1, 1], `ACTION_NAMES`): hip and ankle torque offsets, pitch and roll,
 left and right (times `torque_scale` N m), then shoulder pitch and roll target offsets
-(times `target_scale` rad). Observation: COM minus centre of support (3), COM velocity (3),
-joint angles (23). Reward: alive bonus - w_p |C - C_target|^2 - w_d |Cdot|^2; the
-thesis's reward (no bonus) is in info["thesis_reward"]. Each episode's push, on the torso
-for `push_duration` s, comes from `push_sampler` (fallsafe.learn.push_sampling) unless
-reset() is given pushes. Success: the COM still above the fall height at the episode's end.
+(times `target_scale` rad). Observation: COM minus centre of support (3, times 20 per m),
+COM velocity (3, times 2 per m/s), joint angles (23, rad).
+Reward: alive bonus - w_p |C - C_target|^2 - w_d |Cdot|^2; the thesis's reward (no
+bonus) is in info["thesis_reward"]. Each episode's push, on the torso for `push_duration`
+s, comes from `push_sampler` (fallsafe.learn.push_sampling) unless reset() is given pushes. Success: the COM still above the fall height at the episode's end.
 """
 
 from __future__ import annotations
@@ -47,6 +47,7 @@ TARGET_JOINTS = (
     "right_shoulder_roll",
 )
 ACTION_NAMES = TORQUE_JOINTS + TARGET_JOINTS
+OBS_SCALE = (20.0, 2.0)  # per m of COM offset, per m/s of COM velocity
 
 
 class ComanBalance(ComanStand):
@@ -168,7 +169,8 @@ class ComanBalance(ComanStand):
         mujoco.mj_subtreeVel(self.model, d)
         self._com = d.subtree_com[self._pelvis] - self.support_centre()
         self._com_vel = d.subtree_linvel[self._pelvis]
-        return np.concatenate([self._com, self._com_vel, d.qpos[7:]])
+        # Scaled so each input is of order one: the policy learns from what it can see.
+        return np.concatenate([self._com * OBS_SCALE[0], self._com_vel * OBS_SCALE[1], d.qpos[7:]])
 
     def thesis_reward(self) -> float:
         err = self._com - self.com_target

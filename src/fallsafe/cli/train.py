@@ -1,0 +1,78 @@
+"""`fallsafe train <method>`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import typer
+from pydantic import ValidationError
+
+from fallsafe.errors import FallsafeError
+from fallsafe.evaluate.config import validation_message
+
+train_app = typer.Typer(
+    help="Train a method's policy. Example: fallsafe train balance --method adaptive",
+    no_args_is_help=True,
+)
+
+
+def _balance_config(settings: dict[str, Any]):
+    from fallsafe.methods.balance.config import BalanceConfig
+
+    try:
+        return BalanceConfig(**settings)
+    except ValidationError as err:
+        raise FallsafeError(validation_message(err, BalanceConfig)) from None
+
+
+@train_app.command("balance")
+def balance(
+    config: Path = typer.Option(None, "--config", help="YAML file of settings"),
+    problem: str = typer.Option(None, help="postural [postural]"),
+    method: str = typer.Option(None, help="naive, uniform or adaptive [adaptive]"),
+    algorithm: str = typer.Option(None, help="ppo or trpo [ppo]"),
+    steps: int = typer.Option(None, help="environment steps of training [1000000]"),
+    batch: int = typer.Option(None, help="samples per iteration [4096]"),
+    envs: int = typer.Option(None, help="copies of the task stepped together [16]"),
+    seed: int = typer.Option(None, help="seed [0]"),
+    thesis_budget: bool = typer.Option(False, help="TRPO, batch 50000, 1200 iterations"),
+    out: Path = typer.Option(None, help="run folder [runs/balance/PROBLEM-METHOD-sSEED]"),
+    resume: bool = typer.Option(False, help="continue from the run folder's checkpoint"),
+) -> None:
+    """Train the residual push-recovery policy of the COMAN-like humanoid (thesis 3.2).
+
+    Writes policy.zip, manifest.json and curve.json (learning curve with the stability
+    region measured on one fixed protocol) under --out; checkpoints as it goes.
+
+    Example: fallsafe train balance --problem postural --method adaptive --steps 200000
+    """
+    from fallsafe.cli.region import _read_yaml
+    from fallsafe.methods.balance import BalanceTraining
+    from fallsafe.methods.balance.config import thesis_full_budget
+
+    settings = _read_yaml(config) if config else {}
+    overrides = {
+        "problem": problem,
+        "method": method,
+        "algorithm": algorithm,
+        "total_steps": steps,
+        "batch": batch,
+        "n_envs": envs,
+        "seed": seed,
+    }
+    settings.update({k: v for k, v in overrides.items() if v is not None})
+    cfg = _balance_config(settings)
+    if thesis_budget:
+        cfg = thesis_full_budget(cfg)
+    out = out or Path("runs/balance") / f"{cfg.problem}-{cfg.method}-s{cfg.seed}"
+    print(
+        f"training balance ({cfg.problem}, {cfg.method}, {cfg.algorithm.upper()}): "
+        f"{cfg.total_steps} steps in batches of {cfg.batch} -> {out}"
+    )
+    manifest = BalanceTraining(cfg, out, resume=resume).run()
+    region = manifest["metrics"]["region"]
+    print(
+        f"done in {manifest['wall_time_s']:.0f} s: region {region['area_N2']:.0f} N^2, "
+        f"largest push per direction {[round(f) for f in region['max_force_N']]} N"
+    )

@@ -1,0 +1,91 @@
+"""Policy artifacts and checkpoints: written atomically, read with clear errors.
+
+A shipped policy is a folder holding `policy.zip` (Stable-Baselines3) and `manifest.json`
+(task id, config, seed, training steps, wall time, library versions, metrics). A
+checkpoint is a folder `checkpoint/` beside it holding the model, the training state the
+method needs to resume (a JSON document), and nothing half written: each file goes to a
+temporary name first and is renamed into place.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from fallsafe.errors import FallsafeError
+
+
+def versions() -> dict[str, str]:
+    import gymnasium
+    import mujoco
+    import numpy
+    import stable_baselines3
+    import torch
+
+    import fallsafe
+
+    return {
+        "fallsafe": fallsafe.__version__,
+        "python": platform.python_version(),
+        "mujoco": mujoco.__version__,
+        "gymnasium": gymnasium.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+        "numpy": numpy.__version__,
+    }
+
+
+def write_json(path: Path, data: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    with os.fdopen(fd, "w") as f:
+        json.dump(data, f, indent=2)
+    os.replace(tmp, path)
+
+
+def save_model(model, path: Path) -> None:
+    """SB3 model to `path` (a .zip) through a temporary file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp.zip")
+    model.save(tmp)
+    os.replace(tmp, path)
+
+
+def save_checkpoint(folder: Path, model, state: dict[str, Any]) -> None:
+    """Model and state into `folder`, replacing the previous checkpoint only when complete."""
+    staging = folder.with_name(f".{folder.name}.staging")
+    if staging.exists():
+        shutil.rmtree(staging)
+    save_model(model, staging / "model.zip")
+    write_json(staging / "state.json", state)
+    old = folder.with_name(f".{folder.name}.old")
+    if folder.exists():
+        os.replace(folder, old)
+    os.replace(staging, folder)
+    if old.exists():
+        shutil.rmtree(old)
+
+
+def load_checkpoint(folder: Path, algorithm_cls, env) -> tuple[Any, dict[str, Any]]:
+    model_path, state_path = folder / "model.zip", folder / "state.json"
+    if not model_path.is_file() or not state_path.is_file():
+        raise FallsafeError(f"checkpoint '{folder}': expected model.zip and state.json in it")
+    try:
+        state = json.loads(state_path.read_text())
+    except json.JSONDecodeError as err:
+        raise FallsafeError(f"checkpoint '{folder}': state.json is corrupt ({err})") from None
+    try:
+        model = algorithm_cls.load(model_path, env=env, device="cpu")
+    except Exception as err:
+        first = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise FallsafeError(f"checkpoint '{folder}': model.zip does not load ({first})") from None
+    return model, state
+
+
+def write_manifest(folder: Path, manifest: dict[str, Any]) -> None:
+    write_json(folder / "manifest.json", {**manifest, "versions": versions()})

@@ -1,0 +1,81 @@
+"""Settings of `fallsafe train balance`: the problem, the method, the budget."""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+
+class PushRange(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    magnitude_low: float = Field(gt=0)
+    magnitude_high: float = Field(gt=0)
+    direction_low_deg: float = -180.0
+    direction_high_deg: float = 180.0
+
+
+class AdaptiveSampling(BaseModel):
+    """The thesis's adaptive push sampling (see fallsafe.learn.push_sampling)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    vertices: int = Field(8, ge=1, description="M, directions of the polygon")
+    initial: float = Field(5.0, gt=0, description="initial magnitude of every vertex, N")
+    update_every: int = Field(4, ge=1, description="K, iterations between updates")
+    k_low: float = Field(0.8, gt=0)
+    k_high: float = Field(1.1, gt=0)
+
+
+class BalanceConfig(BaseModel):
+    """One training run of the residual balance policy."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    problem: Literal["postural", "stepping"] = "postural"
+    method: Literal["naive", "uniform", "adaptive"] = "adaptive"
+    algorithm: Literal["ppo", "trpo"] = "ppo"
+    total_steps: int = Field(1_000_000, ge=1, description="environment steps of training")
+    batch: int = Field(4096, ge=64, description="samples per iteration (thesis: 50000)")
+    n_envs: int = Field(16, ge=1, le=256)
+    net: list[int] = Field(default_factory=lambda: [32, 32])
+    init_std: float = Field(0.3, gt=0, description="initial action std (thesis: 0.3)")
+    learning_rate: float = Field(3e-4, gt=0, description="PPO learning rate")
+    target_kl: float = Field(0.01, gt=0, description="TRPO step size (thesis: 0.01)")
+    seed: int = 0
+    pushes: PushRange = Field(
+        default_factory=lambda: PushRange(magnitude_low=1.0, magnitude_high=51.0)
+    )
+    adaptive: AdaptiveSampling = Field(default_factory=AdaptiveSampling)
+    w_d: float = Field(0.1, ge=0, description="COM velocity weight (0.1 postural)")
+    episode_seconds: float = Field(3.0, gt=0)
+    eval_every: int = Field(20, ge=1, description="iterations between region evaluations")
+    eval_trials: int = Field(3, ge=1, description="trials per point of those evaluations")
+    checkpoint_every: int = Field(5, ge=1, description="iterations between checkpoints")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> BalanceConfig:
+        if self.pushes.magnitude_low >= self.pushes.magnitude_high:
+            raise ValueError(
+                f"pushes: magnitude_low {self.pushes.magnitude_low} must be below "
+                f"magnitude_high {self.pushes.magnitude_high}"
+            )
+        if self.problem == "stepping":
+            raise ValueError(
+                "problem 'stepping' needs the capture-point stepping controller, which "
+                "fallsafe does not have yet; expected 'postural'"
+            )
+        return self
+
+    @property
+    def iterations(self) -> int:
+        return math.ceil(self.total_steps / self.batch)
+
+
+def thesis_full_budget(config: BalanceConfig) -> BalanceConfig:
+    """The thesis's budget: TRPO, batch 50000, 1200 iterations."""
+    return config.model_copy(
+        update={"algorithm": "trpo", "batch": 50_000, "total_steps": 50_000 * 1200}
+    )

@@ -1,0 +1,304 @@
+"""Training the residual balance policy (thesis 3.2): naive, uniform or adaptive.
+
+- naive: the policy on top of PD tracking only (no model-based controller), pushes uniform
+  over the whole range;
+- uniform: on top of the LQR, pushes uniform over the whole range;
+- adaptive: on top of the LQR, pushes from the adaptive region-of-attraction sampler.
+
+Every `eval_every` iterations the current policy's stability region is measured on one
+fixed evaluation protocol (the same for every method, since their training pushes differ).
+Checkpoints every `checkpoint_every` iterations; `resume=True` continues from the last.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+
+from fallsafe.errors import FallsafeError
+from fallsafe.evaluate import RegionConfig, evaluate_region
+from fallsafe.learn.artifacts import (
+    load_checkpoint,
+    save_checkpoint,
+    save_model,
+    write_json,
+    write_manifest,
+)
+from fallsafe.learn.push_sampling import AdaptivePushSampler, UniformPushSampler
+from fallsafe.learn.vec_env import BatchedVecEnv
+from fallsafe.methods.balance.config import BalanceConfig
+from fallsafe.tasks import COMAN_BALANCE
+from fallsafe.tasks.coman_balance import ComanBalance
+
+
+def make_sampler(config: BalanceConfig):
+    p = config.pushes
+    low, high = math.radians(p.direction_low_deg), math.radians(p.direction_high_deg)
+    if config.method == "adaptive":
+        a = config.adaptive
+        return AdaptivePushSampler(
+            a.vertices,
+            a.initial,
+            p.magnitude_low,
+            p.magnitude_high,
+            a.k_low,
+            a.k_high,
+            a.update_every,
+            low,
+            high,
+        )
+    return UniformPushSampler(p.magnitude_low, p.magnitude_high, low, high)
+
+
+def task_kwargs(config: BalanceConfig) -> dict[str, Any]:
+    """What the task needs to know of the method: evaluation builds the same agent."""
+    return {
+        "model_based": "none" if config.method == "naive" else "lqr",
+        "w_d": config.w_d,
+        "episode_seconds": config.episode_seconds,
+    }
+
+
+def evaluation_protocol(policy: str, config: BalanceConfig, trials: int) -> RegionConfig:
+    """The one protocol every method is measured with: 8 directions, 0.2 s torso pushes."""
+    return RegionConfig(
+        task=COMAN_BALANCE,
+        task_kwargs=task_kwargs(config),
+        controller=policy,
+        directions=8,
+        duration=0.2,
+        onset=0.5,
+        stay_up=2.0,
+        trials=trials,
+        magnitude_max=150.0,
+        tolerance=2.0,
+        seed=1000,
+        workers=1,
+    )
+
+
+def make_algorithm(config: BalanceConfig, env):
+    policy_kwargs = {
+        "net_arch": {"pi": list(config.net), "vf": list(config.net)},
+        "activation_fn": torch.nn.Tanh,
+        "log_std_init": math.log(config.init_std),
+    }
+    n_steps = max(1, config.batch // env.num_envs)
+    if config.algorithm == "trpo":
+        from sb3_contrib import TRPO
+
+        return TRPO(
+            "MlpPolicy",
+            env,
+            n_steps=n_steps,
+            batch_size=min(config.batch, 4096),
+            target_kl=config.target_kl,
+            policy_kwargs=policy_kwargs,
+            seed=config.seed,
+            device="cpu",
+            verbose=0,
+        )
+    from stable_baselines3 import PPO
+
+    return PPO(
+        "MlpPolicy",
+        env,
+        n_steps=n_steps,
+        batch_size=min(config.batch, 1024),
+        learning_rate=config.learning_rate,
+        policy_kwargs=policy_kwargs,
+        seed=config.seed,
+        device="cpu",
+        verbose=0,
+    )
+
+
+def algorithm_class(config: BalanceConfig):
+    if config.algorithm == "trpo":
+        from sb3_contrib import TRPO
+
+        return TRPO
+    from stable_baselines3 import PPO
+
+    return PPO
+
+
+class _Progress(BaseCallback):
+    """Per iteration: sampler update, learning-curve row, region, checkpoint."""
+
+    def __init__(self, run: BalanceTraining):
+        super().__init__()
+        self.run = run
+        self._returns: np.ndarray | None = None
+        self._thesis: np.ndarray | None = None
+        self._ended: list[tuple[float, float, bool]] = []
+
+    def _on_step(self) -> bool:
+        rewards, dones, infos = self.locals["rewards"], self.locals["dones"], self.locals["infos"]
+        if self._returns is None:
+            self._returns = np.zeros(len(rewards))
+            self._thesis = np.zeros(len(rewards))
+        self._returns += rewards
+        self._thesis += [info.get("thesis_reward", 0.0) for info in infos]
+        for i in np.flatnonzero(dones):
+            success = bool(infos[i].get("TimeLimit.truncated", False))
+            self._ended.append((float(self._returns[i]), float(self._thesis[i]), success))
+            self._returns[i] = self._thesis[i] = 0.0
+        return True
+
+    def _on_rollout_end(self) -> None:
+        self.run.end_iteration(self.model, self._ended)
+        self._ended = []
+
+
+class BalanceTraining:
+    """One run: `run()` trains to `config.total_steps`, writes policy.zip and manifest.json."""
+
+    def __init__(
+        self,
+        config: BalanceConfig,
+        out: str | Path,
+        resume: bool = False,
+        log: Callable[[str], None] = print,
+    ):
+        self.config = config
+        self.out = Path(out)
+        self.log = log
+        self.checkpoint = self.out / "checkpoint"
+        if self.checkpoint.exists() and not resume:
+            raise FallsafeError(
+                f"'{self.out}' holds a checkpoint of an earlier run; pass --resume to "
+                "continue it, or choose another --out"
+            )
+        self.resume = resume and self.checkpoint.exists()
+        self.sampler = make_sampler(config)
+        self.curve: list[dict[str, Any]] = []
+        self.iteration = 0
+        self.wall_before = 0.0
+        self._start = time.perf_counter()
+
+    def make_env(self, seed: int) -> BatchedVecEnv:
+        kwargs = task_kwargs(self.config)
+        fns = [
+            lambda: ComanBalance(push_sampler=self.sampler, **kwargs)
+            for _ in range(self.config.n_envs)
+        ]
+        return BatchedVecEnv(fns, seed=seed)
+
+    def end_iteration(self, model, ended: list[tuple[float, float, bool]]) -> None:
+        self.iteration += 1
+        self.sampler.end_iteration()
+        row: dict[str, Any] = {
+            "iteration": self.iteration,
+            "steps": int(model.num_timesteps),
+            "episodes": len(ended),
+        }
+        if ended:
+            returns, thesis, success = zip(*ended, strict=True)
+            row.update(
+                mean_return=float(np.mean(returns)),
+                mean_thesis_return=float(np.mean(thesis)),
+                success_rate=float(np.mean(success)),
+            )
+        if isinstance(self.sampler, AdaptivePushSampler):
+            row["sampler_radii_N"] = self.sampler.radii.tolist()
+        if self.iteration % self.config.eval_every == 0:
+            region = self.measure_region(model, self.config.eval_trials)
+            row.update(region_area_N2=region.area_N2, region_max_force_N=region.max_force_N)
+        self.curve.append(row)
+        self.log(_row_text(row, self.config.iterations))
+        if self.iteration % self.config.checkpoint_every == 0:
+            self.save_checkpoint(model)
+
+    def measure_region(self, model, trials: int):
+        folder = self.out / "eval_policy"
+        save_model(model, folder / "policy.zip")
+        write_json(folder / "manifest.json", {"algorithm": self.config.algorithm.upper()})
+        return evaluate_region(evaluation_protocol(str(folder), self.config, trials))
+
+    def save_checkpoint(self, model) -> None:
+        state = {
+            "iteration": self.iteration,
+            "num_timesteps": int(model.num_timesteps),
+            "curve": self.curve,
+            "sampler": self.sampler.state_dict(),
+            "wall_time_s": self.wall_time(),
+            "config": self.config.model_dump(),
+        }
+        save_checkpoint(self.checkpoint, model, state)
+
+    def wall_time(self) -> float:
+        return self.wall_before + time.perf_counter() - self._start
+
+    def run(self) -> dict[str, Any]:
+        torch.set_num_threads(1)
+        cls = algorithm_class(self.config)
+        if self.resume:
+            env = self.make_env(self.config.seed + 7919)
+            model, state = load_checkpoint(self.checkpoint, cls, env)
+            if state.get("config") != self.config.model_dump():
+                raise FallsafeError(
+                    f"checkpoint '{self.checkpoint}' was made with another "
+                    "config; resume with the same settings"
+                )
+            self.iteration, self.curve = state["iteration"], state["curve"]
+            self.sampler.load_state_dict(state["sampler"])
+            self.wall_before = state["wall_time_s"]
+            self.log(f"resuming at iteration {self.iteration}, {state['num_timesteps']} steps")
+        else:
+            env = self.make_env(self.config.seed)
+            model = make_algorithm(self.config, env)
+        remaining = self.config.total_steps - model.num_timesteps
+        if remaining > 0:
+            model.learn(remaining, callback=_Progress(self), reset_num_timesteps=False)
+        self.save_checkpoint(model)
+        final = self.measure_region(model, trials=5)
+        save_model(model, self.out / "policy.zip")
+        write_json(self.out / "curve.json", self.curve)
+        finished = [r for r in self.curve if "mean_return" in r][-5:]
+        manifest = {
+            "method": "balance",
+            "task": COMAN_BALANCE,
+            "task_kwargs": task_kwargs(self.config),
+            "algorithm": self.config.algorithm.upper(),
+            "config": self.config.model_dump(),
+            "seed": self.config.seed,
+            "steps": int(model.num_timesteps),
+            "iterations": self.iteration,
+            "wall_time_s": self.wall_time(),
+            "metrics": {
+                "region": final.to_json() | {"config": None},
+                "mean_return_last_5": _mean(finished, "mean_return"),
+                "mean_thesis_return_last_5": _mean(finished, "mean_thesis_return"),
+                "success_rate_last_5": _mean(finished, "success_rate"),
+            },
+            "sampler_history": getattr(self.sampler, "history", None),
+        }
+        write_manifest(self.out, manifest)
+        env.close()
+        return manifest
+
+
+def _mean(rows: list[dict[str, Any]], key: str) -> float | None:
+    values = [r[key] for r in rows if key in r]
+    return float(np.mean(values)) if values else None
+
+
+def _row_text(row: dict[str, Any], total: int) -> str:
+    parts = [f"iter {row['iteration']}/{total}", f"steps {row['steps']}"]
+    if "mean_return" in row:
+        parts += [
+            f"return {row['mean_return']:.1f}",
+            f"thesis {row['mean_thesis_return']:.1f}",
+            f"success {row['success_rate']:.0%}",
+        ]
+    if "region_area_N2" in row:
+        parts.append(f"region {row['region_area_N2']:.0f} N^2")
+    return "  ".join(parts)
