@@ -13,7 +13,8 @@ left and right (times `torque_scale` N m), then shoulder pitch and roll target o
 COM velocity (3, times 2 per m/s), joint angles (23, rad).
 Reward: alive bonus - w_p |C - C_target|^2 - w_d |Cdot|^2; the thesis's reward (no
 bonus) is in info["thesis_reward"]. Each episode's push, on the torso for `push_duration`
-s, comes from `push_sampler` (fallsafe.learn.push_sampling) unless reset() is given pushes. Success: the COM still above the fall height at the episode's end.
+s, comes from `push_sampler` (fallsafe.learn.push_sampling) unless reset() is given pushes.
+Success: the COM still above the fall height at the episode's end.
 """
 
 from __future__ import annotations
