@@ -53,6 +53,7 @@ class BalanceConfig(BaseModel):
     episode_seconds: float = Field(3.0, gt=0)
     eval_every: int = Field(20, ge=1, description="iterations between region evaluations")
     eval_trials: int = Field(3, ge=1, description="trials per point of those evaluations")
+    final_trials: int = Field(5, ge=1, description="trials per point of the final region")
     checkpoint_every: int = Field(5, ge=1, description="iterations between checkpoints")
 
     @model_validator(mode="after")

@@ -259,7 +259,7 @@ class BalanceTraining:
         if remaining > 0:
             model.learn(remaining, callback=_Progress(self), reset_num_timesteps=False)
         self.save_checkpoint(model)
-        final = self.measure_region(model, trials=5)
+        final = self.measure_region(model, trials=self.config.final_trials)
         save_model(model, self.out / "policy.zip")
         write_json(self.out / "curve.json", self.curve)
         finished = [r for r in self.curve if "mean_return" in r][-5:]

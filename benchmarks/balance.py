@@ -1,0 +1,210 @@
+"""Humanoid push recovery (thesis 3.2), postural problem, beside the thesis's figures.
+
+1. The LQR weight table: for each Q (R = diag(0.005, 0.005)), our gain K and the largest
+   backward and forward 0.2 s torso push the LQR alone survives (thesis: -11/11, -16/26,
+   -21/46, -16/41 N); K for Q = diag(1000, 1000, 10, 10) beside the thesis's.
+2. The three methods (naive, uniform, adaptive), each trained by `fallsafe train balance`
+   at --steps (default 500000 per policy; the thesis: TRPO, 50000 x 1200 = 60M), two at a
+   time: learning curves, final regions on one protocol, and a plot of the regions overlaid.
+
+Writes benchmarks/results/balance.json, balance_regions.png and balance_curves.png.
+
+    python benchmarks/balance.py --steps 500000 --runs runs/balance-bench
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from _common import RESULTS, write
+
+from fallsafe.evaluate import RegionConfig, evaluate_region
+from fallsafe.tasks.coman_balance import ComanBalance
+
+THESIS_Q_TABLE = {  # Q diagonal -> (largest backward, largest forward push), N
+    (100, 100, 1, 1): (-11, 11),
+    (200, 200, 2, 2): (-16, 26),
+    (1000, 1000, 10, 10): (-21, 46),
+    (2000, 2000, 20, 20): (-16, 41),
+}
+THESIS_K = [[-448, -1.30, -45.2, -0.14], [-1.30, 447, -0.13, 47.3]]
+METHODS = ("naive", "uniform", "adaptive")
+
+
+def lqr_table(trials: int) -> list[dict]:
+    rows = []
+    for q, thesis in THESIS_Q_TABLE.items():
+        env = ComanBalance(Q=q)
+        region = evaluate_region(
+            RegionConfig(
+                task="fallsafe/ComanBalance-v0",
+                task_kwargs={"Q": list(q)},
+                controller="zero",
+                directions_deg=[180.0, 0.0],
+                trials=trials,
+                tolerance=1.0,
+                magnitude_max=150.0,
+            )
+        )
+        rows.append(
+            {
+                "Q": list(q),
+                "R": [0.005, 0.005],
+                "K": np.round(env.lqr.K, 2).tolist(),
+                "backward_N": -region.max_force_N[0],
+                "forward_N": region.max_force_N[1],
+                "thesis_backward_N": thesis[0],
+                "thesis_forward_N": thesis[1],
+            }
+        )
+        print(
+            f"Q {q}: backward {-region.max_force_N[0]:.0f} N, forward "
+            f"{region.max_force_N[1]:.0f} N (thesis {thesis[0]}/{thesis[1]})",
+            flush=True,
+        )
+    return rows
+
+
+def train(method: str, steps: int, runs: Path, seed: int) -> Path:
+    out = runs / f"postural-{method}-s{seed}"
+    if (out / "manifest.json").exists():
+        manifest = json.loads((out / "manifest.json").read_text())
+        if manifest["steps"] >= steps:
+            return out
+    resume = ["--resume"] if (out / "checkpoint").exists() else []
+    log = (runs / f"{method}.log").open("a")
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fallsafe",
+            "train",
+            "balance",
+            "--method",
+            method,
+            "--steps",
+            str(steps),
+            "--seed",
+            str(seed),
+            "--out",
+            str(out),
+            *resume,
+        ],
+        check=True,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )
+    return out
+
+
+def plot(results: dict, path_regions: Path, path_curves: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    for name, r in results.items():
+        a = np.radians(r["region"]["directions_deg"] + r["region"]["directions_deg"][:1])
+        f = np.array(r["region"]["max_force_N"] + r["region"]["max_force_N"][:1])
+        ax.plot(
+            f * np.cos(a), f * np.sin(a), "o-", label=f"{name} ({r['region']['area_N2']:.0f} N²)"
+        )
+    ax.set_aspect("equal")
+    ax.set_xlabel("Fx (N), forward +")
+    ax.set_ylabel("Fy (N), left +")
+    ax.set_title("COMAN-like humanoid, 0.2 s torso pushes")
+    ax.legend(fontsize=8)
+    fig.savefig(path_regions, dpi=110)
+    plt.close(fig)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for name, r in results.items():
+        curve = r["curve"]
+        rows = [c for c in curve if "mean_thesis_return" in c]
+        axes[0].plot(
+            [c["steps"] for c in rows], [c["mean_thesis_return"] for c in rows], label=name
+        )
+        regions = [c for c in curve if "region_area_N2" in c]
+        axes[1].plot(
+            [c["steps"] for c in regions], [c["region_area_N2"] for c in regions], "o-", label=name
+        )
+    axes[0].set_ylabel("episode return (thesis reward)")
+    axes[1].set_ylabel("region area on the fixed protocol (N²)")
+    for ax in axes:
+        ax.set_xlabel("training steps")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path_curves, dpi=110)
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=500_000, help="training steps per policy")
+    parser.add_argument("--runs", type=Path, default=Path("runs/balance-bench"))
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--trials", type=int, default=3, help="trials per point, LQR table")
+    args = parser.parse_args()
+    args.runs.mkdir(parents=True, exist_ok=True)
+    with ThreadPoolExecutor(2) as pool:  # two trainings at a time: the two cores
+        futures = {m: pool.submit(train, m, args.steps, args.runs, args.seed) for m in METHODS}
+        table = lqr_table(args.trials)
+        folders = {m: f.result() for m, f in futures.items()}
+    results = {}
+    for method, folder in folders.items():
+        manifest = json.loads((folder / "manifest.json").read_text())
+        results[method] = {
+            "folder": str(folder),
+            "region": manifest["metrics"]["region"],
+            "metrics": {k: v for k, v in manifest["metrics"].items() if k != "region"},
+            "wall_time_s": manifest["wall_time_s"],
+            "steps": manifest["steps"],
+            "curve": json.loads((folder / "curve.json").read_text()),
+        }
+    plot(results, RESULTS / "balance_regions.png", RESULTS / "balance_curves.png")
+    q1000 = next(r for r in table if r["Q"] == [1000, 1000, 10, 10])
+    directions = results["adaptive"]["region"]["directions_deg"]
+    back, left = directions.index(180.0), directions.index(90.0)
+    others = [results[m]["region"]["max_force_N"] for m in ("naive", "uniform")]
+    adaptive = results["adaptive"]["region"]["max_force_N"]
+    out = {
+        "budget": {
+            "steps_per_policy": args.steps,
+            "algorithm": "PPO",
+            "seed": args.seed,
+            "thesis_budget": "TRPO, 50000 samples x 1200 iterations = 60M per policy",
+        },
+        "lqr_table": table,
+        "lqr_gain_Q1000": {"ours": q1000["K"], "thesis": THESIS_K},
+        "methods": results,
+        "adaptive_gain_over_best_other": {
+            "backward": adaptive[back] / max(o[back] for o in others) - 1.0,
+            "left": adaptive[left] / max(o[left] for o in others) - 1.0,
+            "thesis": {"backward": 0.50, "left": 0.38},
+        },
+        "thesis_reward": {
+            "lqr_based": -39.5,
+            "naive": -64.8,
+            "ours_last_5_iterations": {
+                m: results[m]["metrics"]["mean_thesis_return_last_5"] for m in METHODS
+            },
+        },
+    }
+    path = write("balance.json", out)
+    print(
+        json.dumps(
+            {k: out[k] for k in ("lqr_gain_Q1000", "adaptive_gain_over_best_other")}, indent=1
+        ),
+        "->",
+        path,
+    )
+
+
+if __name__ == "__main__":
+    main()

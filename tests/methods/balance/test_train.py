@@ -1,0 +1,70 @@
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from fallsafe.cli import main
+from fallsafe.errors import FallsafeError
+from fallsafe.methods.balance import BalanceConfig, BalanceTraining
+
+TINY = dict(total_steps=512, batch=256, n_envs=4, eval_every=2, checkpoint_every=1,
+            eval_trials=1, final_trials=1)
+
+
+def test_a_run_ships_policy_manifest_and_curve(tmp_path):
+    manifest = BalanceTraining(BalanceConfig(**TINY), tmp_path, log=lambda s: None).run()
+    saved = json.loads((tmp_path / "manifest.json").read_text())
+    assert saved["steps"] == manifest["steps"] == 512
+    for key in ("task", "config", "seed", "steps", "wall_time_s", "versions", "metrics",
+                "algorithm"):
+        assert key in saved
+    assert saved["versions"]["mujoco"] and saved["algorithm"] == "PPO"
+    assert len(saved["metrics"]["region"]["max_force_N"]) == 8
+    curve = json.loads((tmp_path / "curve.json").read_text())
+    assert [row["iteration"] for row in curve] == [1, 2]
+    assert "region_area_N2" in curve[1] and "sampler_radii_N" in curve[0]
+    assert zipfile.is_zipfile(tmp_path / "policy.zip")
+
+
+def test_resume_continues_from_the_checkpoint(tmp_path):
+    BalanceTraining(BalanceConfig(**TINY), tmp_path, log=lambda s: None).run()
+    with pytest.raises(FallsafeError, match="holds a checkpoint"):
+        BalanceTraining(BalanceConfig(**TINY), tmp_path)
+    longer = BalanceConfig(**{**TINY, "total_steps": 1024})
+    with pytest.raises(FallsafeError, match="another config"):
+        BalanceTraining(longer, tmp_path, resume=True, log=lambda s: None).run()
+    same = BalanceTraining(BalanceConfig(**TINY), tmp_path, resume=True, log=lambda s: None)
+    manifest = same.run()  # already at its budget: resumes, trains nothing more
+    assert manifest["steps"] == 512 and manifest["iterations"] == 2
+
+
+def test_a_corrupt_checkpoint_is_named(tmp_path):
+    BalanceTraining(BalanceConfig(**TINY), tmp_path, log=lambda s: None).run()
+    (tmp_path / "checkpoint" / "model.zip").write_bytes(b"not a zip")
+    with pytest.raises(FallsafeError, match="model.zip does not load"):
+        BalanceTraining(BalanceConfig(**TINY), tmp_path, resume=True).run()
+    (tmp_path / "checkpoint" / "state.json").write_text("{half")
+    with pytest.raises(FallsafeError, match="state.json is corrupt"):
+        BalanceTraining(BalanceConfig(**TINY), tmp_path, resume=True).run()
+
+
+def test_adaptive_sampler_state_is_checkpointed(tmp_path):
+    run = BalanceTraining(BalanceConfig(**TINY), tmp_path, log=lambda s: None)
+    run.run()
+    state = json.loads((tmp_path / "checkpoint" / "state.json").read_text())
+    assert state["sampler"]["radii"] == run.sampler.radii.tolist()
+    assert np.all(np.asarray(state["sampler"]["radii"]) >= 1.0)
+
+
+def test_cli_errors(tmp_path, capsys):
+    for argv, match in [
+        (["--problem", "stepping"], "capture-point stepping controller"),
+        (["--method", "magic"], "method = 'magic'"),
+        (["--steps", "0"], "total_steps = 0"),
+    ]:
+        with pytest.raises(SystemExit) as exit_info:
+            main(["train", "balance", *argv, "--out", str(tmp_path / "r")])
+        assert exit_info.value.code == 2
+        assert match in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
