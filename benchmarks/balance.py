@@ -4,8 +4,9 @@
    backward and forward 0.2 s torso push the LQR alone survives (thesis: -11/11, -16/26,
    -21/46, -16/41 N); K for Q = diag(1000, 1000, 10, 10) beside the thesis's.
 2. The three methods (naive, uniform, adaptive), each trained by `fallsafe train balance`
-   at --steps (default 500000 per policy; the thesis: TRPO, 50000 x 1200 = 60M), two at a
-   time: learning curves, final regions on one protocol, and a plot of the regions overlaid.
+   with PPO at --steps (default 500000 per policy; the thesis: TRPO, 50000 x 1200 = 60M),
+   two at a time: learning curves, final regions on one protocol, the regions overlaid;
+   and adaptive with TRPO at the same samples, to say which algorithm measures better.
 
 Writes benchmarks/results/balance.json, balance_regions.png and balance_curves.png.
 
@@ -71,8 +72,8 @@ def lqr_table(trials: int) -> list[dict]:
     return rows
 
 
-def train(method: str, steps: int, runs: Path, seed: int) -> Path:
-    out = runs / f"postural-{method}-s{seed}"
+def train(method: str, steps: int, runs: Path, seed: int, algorithm: str = "ppo") -> Path:
+    out = runs / f"postural-{method}-{algorithm}-s{seed}"
     if (out / "manifest.json").exists():
         manifest = json.loads((out / "manifest.json").read_text())
         if manifest["steps"] >= steps:
@@ -154,8 +155,11 @@ def main() -> None:
     args.runs.mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(2) as pool:  # two trainings at a time: the two cores
         futures = {m: pool.submit(train, m, args.steps, args.runs, args.seed) for m in METHODS}
+        # The thesis trains with TRPO; the same samples with TRPO say which measures better.
+        trpo = pool.submit(train, "adaptive", args.steps, args.runs, args.seed, "trpo")
         table = lqr_table(args.trials)
         folders = {m: f.result() for m, f in futures.items()}
+        trpo_folder = trpo.result()
     results = {}
     for method, folder in folders.items():
         manifest = json.loads((folder / "manifest.json").read_text())
@@ -167,6 +171,13 @@ def main() -> None:
             "steps": manifest["steps"],
             "curve": json.loads((folder / "curve.json").read_text()),
         }
+    trpo_manifest = json.loads((trpo_folder / "manifest.json").read_text())
+    trpo_result = {
+        "region_area_N2": trpo_manifest["metrics"]["region"]["area_N2"],
+        "max_force_N": trpo_manifest["metrics"]["region"]["max_force_N"],
+        "mean_thesis_return_last_5": trpo_manifest["metrics"]["mean_thesis_return_last_5"],
+        "wall_time_s": trpo_manifest["wall_time_s"],
+    }
     plot(results, RESULTS / "balance_regions.png", RESULTS / "balance_curves.png")
     q1000 = next(r for r in table if r["Q"] == [1000, 1000, 10, 10])
     directions = results["adaptive"]["region"]["directions_deg"]
@@ -181,6 +192,15 @@ def main() -> None:
             "thesis_budget": "TRPO, 50000 samples x 1200 iterations = 60M per policy",
         },
         "lqr_table": table,
+        "adaptive_trpo_vs_ppo": {
+            "trpo": trpo_result,
+            "ppo": {
+                "region_area_N2": results["adaptive"]["region"]["area_N2"],
+                "mean_thesis_return_last_5": results["adaptive"]["metrics"][
+                    "mean_thesis_return_last_5"
+                ],
+            },
+        },
         "lqr_gain_Q1000": {"ours": q1000["K"], "thesis": THESIS_K},
         "methods": results,
         "adaptive_gain_over_best_other": {

@@ -19,7 +19,8 @@ def test_gain_solves_the_riccati_equation_and_stabilises(q):
     assert np.all(np.linalg.eigvals(A - B @ K).real < 0)
     # Open loop, the pendulum falls: one eigenvalue sqrt(m g l / I) > 0.
     assert np.linalg.eigvals(A).real.max() == pytest.approx(
-        np.sqrt(28.9 * 9.81 * 0.45 / 7.7), rel=1e-6)
+        np.sqrt(28.9 * 9.81 * 0.45 / 7.7), rel=1e-6
+    )
 
 
 def test_position_gain_of_a_decoupled_pendulum():

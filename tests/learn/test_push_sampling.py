@@ -5,8 +5,15 @@ from fallsafe.learn.push_sampling import AdaptivePushSampler, UniformPushSampler
 
 
 def _sampler(**kw):
-    args = dict(vertices=8, initial=5.0, magnitude_low=1.0, magnitude_high=51.0, k_low=0.8,
-                k_high=1.1, update_every=4)
+    args = dict(
+        vertices=8,
+        initial=5.0,
+        magnitude_low=1.0,
+        magnitude_high=51.0,
+        k_low=0.8,
+        k_high=1.1,
+        update_every=4,
+    )
     return AdaptivePushSampler(**{**args, **kw})
 
 
@@ -67,16 +74,30 @@ def test_magnitudes_follow_the_polygon():
 
 
 def test_sector_sampler_and_state_round_trip():
-    s = _sampler(vertices=3, initial=41.0, magnitude_low=41.0, magnitude_high=81.0, k_low=0.7,
-                 direction_low=-np.pi / 4, direction_high=np.pi / 4)
+    s = _sampler(
+        vertices=3,
+        initial=41.0,
+        magnitude_low=41.0,
+        magnitude_high=81.0,
+        k_low=0.7,
+        direction_low=-np.pi / 4,
+        direction_high=np.pi / 4,
+    )
     np.testing.assert_allclose(s.directions, [-np.pi / 4, 0.0, np.pi / 4])
     rng = np.random.default_rng(1)
     for _ in range(100):
         direction, magnitude = s.sample(rng)
         assert -np.pi / 4 <= direction <= np.pi / 4 and 41.0 <= magnitude <= 81.0
     s.record(0.1, True)
-    copy = _sampler(vertices=3, initial=1.0, magnitude_low=41.0, magnitude_high=81.0,
-                    k_low=0.7, direction_low=-np.pi / 4, direction_high=np.pi / 4)
+    copy = _sampler(
+        vertices=3,
+        initial=1.0,
+        magnitude_low=41.0,
+        magnitude_high=81.0,
+        k_low=0.7,
+        direction_low=-np.pi / 4,
+        direction_high=np.pi / 4,
+    )
     copy.load_state_dict(s.state_dict())
     assert copy.state_dict() == s.state_dict()
 

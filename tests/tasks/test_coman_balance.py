@@ -43,8 +43,7 @@ def test_motor_and_servo_controls_carry_the_composition():
 
 
 def _survives(env, direction, magnitude):
-    obs, _ = env.reset(seed=0, options={"pushes": [Push("torso", direction, magnitude, 0.2,
-                                                        0.5)]})
+    obs, _ = env.reset(seed=0, options={"pushes": [Push("torso", direction, magnitude, 0.2, 0.5)]})
     while True:
         obs, _, terminated, truncated, _ = env.step(np.zeros(12))
         if terminated or truncated:

@@ -61,7 +61,7 @@ class ComanBalance(ComanStand):
         push_onset: float = 0.5,
         push_duration: float = 0.2,
         episode_seconds: float = 3.0,
-        torque_scale: float = 10.0,
+        torque_scale: float = 35.0,
         target_scale: float = 0.5,
         alive_bonus: float = 1.0,
         w_p: float = 1.0,

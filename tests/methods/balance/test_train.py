@@ -8,16 +8,31 @@ from fallsafe.cli import main
 from fallsafe.errors import FallsafeError
 from fallsafe.methods.balance import BalanceConfig, BalanceTraining
 
-TINY = dict(total_steps=512, batch=256, n_envs=4, eval_every=2, checkpoint_every=1,
-            eval_trials=1, final_trials=1)
+TINY = dict(
+    total_steps=512,
+    batch=256,
+    n_envs=4,
+    eval_every=2,
+    checkpoint_every=1,
+    eval_trials=1,
+    final_trials=1,
+)
 
 
 def test_a_run_ships_policy_manifest_and_curve(tmp_path):
     manifest = BalanceTraining(BalanceConfig(**TINY), tmp_path, log=lambda s: None).run()
     saved = json.loads((tmp_path / "manifest.json").read_text())
     assert saved["steps"] == manifest["steps"] == 512
-    for key in ("task", "config", "seed", "steps", "wall_time_s", "versions", "metrics",
-                "algorithm"):
+    for key in (
+        "task",
+        "config",
+        "seed",
+        "steps",
+        "wall_time_s",
+        "versions",
+        "metrics",
+        "algorithm",
+    ):
         assert key in saved
     assert saved["versions"]["mujoco"] and saved["algorithm"] == "PPO"
     assert len(saved["metrics"]["region"]["max_force_N"]) == 8
@@ -68,3 +83,46 @@ def test_cli_errors(tmp_path, capsys):
         assert exit_info.value.code == 2
         assert match in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def _survival_time(policy_folder, seeds=range(6)) -> float:
+    """Mean seconds the naive agent (PD tracking + residual) stays up, small pushes."""
+    from fallsafe.learn.policy import load_policy
+    from fallsafe.learn.push_sampling import UniformPushSampler
+    from fallsafe.tasks.coman_balance import ComanBalance
+
+    policy = load_policy(policy_folder)
+    env = ComanBalance(model_based="none", push_sampler=UniformPushSampler(1.0, 2.0))
+    times = []
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        while True:
+            obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+            if terminated or truncated:
+                break
+        times.append(env.data.time)
+    return float(np.mean(times))
+
+
+def test_tiny_training_learns_to_stand_where_pd_alone_falls(tmp_path):
+    # PD tracking alone topples in about 1.6 s; 60k steps of PPO learn to stand the 3 s.
+    config = BalanceConfig(
+        method="naive",
+        total_steps=61_440,
+        batch=1024,
+        n_envs=16,
+        learning_rate=1e-3,
+        eval_every=1000,
+        checkpoint_every=1000,
+        final_trials=1,
+        pushes={"magnitude_low": 1.0, "magnitude_high": 2.0},
+    )
+    untrained = tmp_path / "untrained"
+    BalanceTraining(
+        config.model_copy(update={"total_steps": 1}), untrained, log=lambda s: None
+    ).run()
+    trained = tmp_path / "trained"
+    BalanceTraining(config, trained, log=lambda s: None).run()
+    before, after = _survival_time(untrained), _survival_time(trained)
+    assert before < 2.0
+    assert after > before + 0.5

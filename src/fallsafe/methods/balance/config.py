@@ -39,6 +39,7 @@ class BalanceConfig(BaseModel):
     algorithm: Literal["ppo", "trpo"] = "ppo"
     total_steps: int = Field(1_000_000, ge=1, description="environment steps of training")
     batch: int = Field(4096, ge=64, description="samples per iteration (thesis: 50000)")
+    minibatch: int = Field(256, ge=8, description="PPO minibatch size")
     n_envs: int = Field(16, ge=1, le=256)
     net: list[int] = Field(default_factory=lambda: [32, 32])
     init_std: float = Field(0.3, gt=0, description="initial action std (thesis: 0.3)")
@@ -50,6 +51,7 @@ class BalanceConfig(BaseModel):
     )
     adaptive: AdaptiveSampling = Field(default_factory=AdaptiveSampling)
     w_d: float = Field(0.1, ge=0, description="COM velocity weight (0.1 postural)")
+    torque_scale: float = Field(35.0, gt=0, description="N m per unit of residual torque")
     episode_seconds: float = Field(3.0, gt=0)
     eval_every: int = Field(20, ge=1, description="iterations between region evaluations")
     eval_trials: int = Field(3, ge=1, description="trials per point of those evaluations")

@@ -111,7 +111,7 @@ def make_algorithm(config: BalanceConfig, env):
         "MlpPolicy",
         env,
         n_steps=n_steps,
-        batch_size=min(config.batch, 1024),
+        batch_size=min(config.batch, config.minibatch),
         learning_rate=config.learning_rate,
         policy_kwargs=policy_kwargs,
         seed=config.seed,
