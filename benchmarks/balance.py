@@ -26,6 +26,7 @@ import numpy as np
 from _common import RESULTS, write
 
 from fallsafe.evaluate import RegionConfig, evaluate_region
+from fallsafe.report.region_plot import plot_overlay
 from fallsafe.tasks.coman_balance import ComanBalance
 
 THESIS_Q_TABLE = {  # Q diagonal -> (largest backward, largest forward push), N
@@ -79,28 +80,26 @@ def train(method: str, steps: int, runs: Path, seed: int, algorithm: str = "ppo"
         if manifest["steps"] >= steps:
             return out
     resume = ["--resume"] if (out / "checkpoint").exists() else []
-    log = (runs / f"{method}.log").open("a")
-    subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "fallsafe",
-            "train",
-            "balance",
-            "--method",
-            method,
-            "--steps",
-            str(steps),
-            "--seed",
-            str(seed),
-            "--out",
-            str(out),
-            *resume,
-        ],
-        check=True,
-        stdout=log,
-        stderr=subprocess.STDOUT,
-    )
+    log = (runs / f"{method}-{algorithm}.log").open("a")
+    command = [
+        sys.executable,
+        "-m",
+        "fallsafe",
+        "train",
+        "balance",
+        "--method",
+        method,
+        "--algorithm",
+        algorithm,
+        "--steps",
+        str(steps),
+        "--seed",
+        str(seed),
+        "--out",
+        str(out),
+        *resume,
+    ]
+    subprocess.run(command, check=True, stdout=log, stderr=subprocess.STDOUT)
     return out
 
 
@@ -110,20 +109,11 @@ def plot(results: dict, path_regions: Path, path_curves: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 6))
-    for name, r in results.items():
-        a = np.radians(r["region"]["directions_deg"] + r["region"]["directions_deg"][:1])
-        f = np.array(r["region"]["max_force_N"] + r["region"]["max_force_N"][:1])
-        ax.plot(
-            f * np.cos(a), f * np.sin(a), "o-", label=f"{name} ({r['region']['area_N2']:.0f} N²)"
-        )
-    ax.set_aspect("equal")
-    ax.set_xlabel("Fx (N), forward +")
-    ax.set_ylabel("Fy (N), left +")
-    ax.set_title("COMAN-like humanoid, 0.2 s torso pushes")
-    ax.legend(fontsize=8)
-    fig.savefig(path_regions, dpi=110)
-    plt.close(fig)
+    plot_overlay(
+        {name: r["region"] for name, r in results.items()},
+        path_regions,
+        "COMAN-like humanoid, 0.2 s torso pushes",
+    )
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for name, r in results.items():
         curve = r["curve"]

@@ -14,16 +14,8 @@ import time
 
 from _common import write
 
+from fallsafe.cli.region import DEMO_REGION as DEMO
 from fallsafe.evaluate import RegionConfig, evaluate_region
-
-DEMO = {
-    "task": "fallsafe/ComanStand-v0",
-    "controller": "pd",
-    "directions": 8,
-    "duration": 0.2,
-    "trials": 10,
-    "tolerance": 0.5,
-}
 
 
 def main() -> None:

@@ -8,7 +8,7 @@ import typer
 from typer.exceptions import TyperException
 
 from fallsafe.cli.evaluate import evaluate_app
-from fallsafe.cli.region import demo
+from fallsafe.cli.region import demo_app
 from fallsafe.cli.train import train_app
 from fallsafe.errors import FallsafeError
 
@@ -19,7 +19,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     add_completion=False,
 )
-app.command("demo")(demo)
+app.add_typer(demo_app, name="demo")
 app.add_typer(evaluate_app, name="evaluate")
 
 app.add_typer(train_app, name="train")

@@ -15,6 +15,17 @@ from fallsafe.errors import FallsafeError
 from fallsafe.evaluate.config import load_region_config
 
 
+# The demo's region: the thesis's region-of-attraction setting (0.2 s torso pushes).
+DEMO_REGION: dict[str, Any] = {
+    "task": "fallsafe/ComanStand-v0",
+    "controller": "pd",
+    "directions": 8,
+    "duration": 0.2,
+    "trials": 10,
+    "tolerance": 0.5,
+}
+
+
 def _range(text: str, name: str) -> tuple[float, float]:
     try:
         lo, hi = (float(x) for x in text.split(":"))
@@ -160,7 +171,17 @@ def region(
     run_region(settings, out, Console(stderr=False))
 
 
+demo_app = typer.Typer(
+    help="The README's main job: the COMAN-like humanoid's stability region under its PD "
+    "controller (8 directions, 0.2 s torso pushes); `demo balance` compares PD, LQR and the "
+    "shipped residual policy.\n\nExample: fallsafe demo",
+    invoke_without_command=True,
+)
+
+
+@demo_app.callback()
 def demo(
+    ctx: typer.Context,
     out: Path = typer.Option(Path("runs/demo"), help="folder for region.json and region.png"),
     workers: int = typer.Option(None, help="local processes [every core]"),
 ) -> None:
@@ -169,14 +190,77 @@ def demo(
 
     Example: fallsafe demo --out runs/demo
     """
-    settings: dict[str, Any] = {
-        "task": "fallsafe/ComanStand-v0",
-        "controller": "pd",
-        "directions": 8,
-        "duration": 0.2,
-        "trials": 10,
-        "tolerance": 0.5,
-    }
+    if ctx.invoked_subcommand is not None:
+        return
+    settings: dict[str, Any] = dict(DEMO_REGION)
     if workers is not None:
         settings["workers"] = workers
     run_region(settings, out, Console())
+
+
+@demo_app.command("balance")
+def demo_balance(
+    out: Path = typer.Option(Path("runs/demo-balance"), help="folder for the results"),
+    trials: int = typer.Option(3, help="trials per point"),
+    workers: int = typer.Option(None, help="local processes [every core]"),
+) -> None:
+    """PD, LQR, and LQR with the shipped residual policy on the standing humanoid: their
+    stability regions under one protocol, overlaid in regions.png, in regions.json.
+
+    Example: fallsafe demo balance --trials 3
+    """
+    import json
+
+    from fallsafe.evaluate.region import evaluate_region
+    from fallsafe.learn.artifacts import write_json
+    from fallsafe.policies import shipped
+    from fallsafe.report.region_plot import plot_overlay
+
+    policy = shipped("balance/postural-adaptive")
+    manifest = json.loads((policy / "manifest.json").read_text())
+    protocol = {
+        "directions": 8,
+        "duration": 0.2,
+        "trials": trials,
+        "tolerance": 1.0,
+        "magnitude_max": 150.0,
+        "workers": workers,
+    }
+    agents = {
+        "PD": {"task": "fallsafe/ComanStand-v0", "controller": "pd"},
+        "LQR": {"task": "fallsafe/ComanBalance-v0", "controller": "zero"},
+        "LQR + residual": {
+            "task": manifest["task"],
+            "task_kwargs": manifest["task_kwargs"],
+            "controller": str(policy),
+        },
+    }
+    console = Console()
+    regions = {}
+    for name, agent in agents.items():
+        console.print(f"measuring {name} ...")
+        result = evaluate_region(load_region_config({**protocol, **agent}))
+        regions[name] = {
+            k: v
+            for k, v in result.to_json().items()
+            if k in ("directions_deg", "max_force_N", "max_impulse_Ns", "area_N2")
+        }
+    table = Table(title="largest 0.2 s torso push survived (N)")
+    table.add_column("direction (deg)", justify="right")
+    for name in regions:
+        table.add_column(name, justify="right")
+    for i, angle in enumerate(regions["PD"]["directions_deg"]):
+        table.add_row(f"{angle:g}", *(f"{r['max_force_N'][i]:.0f}" for r in regions.values()))
+    table.add_row("area (N^2)", *(f"{r['area_N2']:.0f}" for r in regions.values()))
+    console.print(table)
+    write_json(
+        out / "regions.json",
+        {
+            "regions": regions,
+            "protocol": protocol,
+            "policy": str(policy),
+            "policy_steps": manifest["steps"],
+        },
+    )
+    plot_overlay(regions, out / "regions.png", "COMAN-like humanoid: PD, LQR, LQR + residual")
+    console.print(f"wrote {out / 'regions.json'} and {out / 'regions.png'}")

@@ -80,3 +80,27 @@ def write_region(result: RegionResult, out_dir: str | Path) -> tuple[Path, Path]
     _atomic_write(json_path, lambda tmp: Path(tmp).write_text(text))
     plot_region(result, png_path)
     return json_path, png_path
+
+
+def plot_overlay(regions: dict[str, dict], path: Path, title: str) -> None:
+    """Several regions in one force plane. Each value has directions_deg, max_force_N and
+    area_N2 (a region.json's keys), over the full circle."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    for name, r in regions.items():
+        a = np.radians(list(r["directions_deg"]) + list(r["directions_deg"][:1]))
+        f = np.array(list(r["max_force_N"]) + list(r["max_force_N"][:1]))
+        ax.plot(f * np.cos(a), f * np.sin(a), "o-", label=f"{name} ({r['area_N2']:.0f} N²)")
+    ax.axhline(0, color="grey", lw=0.5)
+    ax.axvline(0, color="grey", lw=0.5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("Fx (N), forward +")
+    ax.set_ylabel("Fy (N), left +")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    _atomic_write(Path(path), lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
