@@ -14,7 +14,6 @@ from rich.table import Table
 from fallsafe.errors import FallsafeError
 from fallsafe.evaluate.config import load_region_config
 
-
 # The demo's region: the thesis's region-of-attraction setting (0.2 s torso pushes).
 DEMO_REGION: dict[str, Any] = {
     "task": "fallsafe/ComanStand-v0",
