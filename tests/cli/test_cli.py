@@ -214,3 +214,21 @@ def test_installed_command_prints_no_traceback(tmp_path):
     )
     assert run.returncode == 2
     assert "Traceback" not in run.stderr and run.stderr.startswith("error: ")
+
+
+def test_demo_balance_compares_pd_lqr_and_the_shipped_residual(tmp_path, capsys):
+    main(["demo", "balance", "--trials", "1", "--workers", "2", "--out", str(tmp_path)])
+    data = json.loads((tmp_path / "regions.json").read_text())
+    assert list(data["regions"]) == ["PD", "LQR", "LQR + residual"]
+    for region in data["regions"].values():
+        assert len(region["max_force_N"]) == 8 and region["area_N2"] > 0
+    assert (tmp_path / "regions.png").stat().st_size > 1000
+    assert "LQR + residual" in capsys.readouterr().out
+
+
+def test_missing_shipped_policy_is_named():
+    from fallsafe.errors import FallsafeError
+    from fallsafe.policies import shipped
+
+    with pytest.raises(FallsafeError, match="no shipped policy 'balance/nothing'"):
+        shipped("balance/nothing")

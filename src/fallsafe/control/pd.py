@@ -33,6 +33,27 @@ class ZeroController:
         return np.zeros(self.action_size)
 
 
+class ConstantController:
+    """Always the same action: a model file's keyframe controls, say."""
+
+    def __init__(self, action: np.ndarray):
+        self.action = np.asarray(action, dtype=float)
+
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        return self.action
+
+
+class RandomController:
+    """Uniform random actions within bounds, seeded."""
+
+    def __init__(self, low: np.ndarray, high: np.ndarray, seed: int = 0):
+        self.low, self.high = np.asarray(low), np.asarray(high)
+        self.rng = np.random.default_rng(seed)
+
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        return self.rng.uniform(self.low, self.high)
+
+
 class StandingPDController:
     """Holds the nominal pose on the task's PD servos and keeps the COM over the feet.
 

@@ -44,7 +44,7 @@ def make_agent(config: RegionConfig) -> PushableEnv:
 
 def make_controller(name: str, env: PushableEnv, seed: int = 0):
     """`pd` (the task's standing controller), `zero`, `random`, or a policy file."""
-    from fallsafe.control import ZeroController
+    from fallsafe.control import RandomController, ZeroController
 
     size = env.action_space.shape[0]
     if name == "zero":
@@ -52,28 +52,31 @@ def make_controller(name: str, env: PushableEnv, seed: int = 0):
     if name == "pd":
         return default_controller(env)
     if name == "random":
-        rng = np.random.default_rng(seed)
         space = env.action_space
         low = np.where(np.isfinite(space.low), space.low, -1.0)
         high = np.where(np.isfinite(space.high), space.high, 1.0)
-        return type("RandomController", (), {"act": lambda self, obs: rng.uniform(low, high)})()
+        return RandomController(low, high, seed)
     from fallsafe.learn.policy import load_policy
 
     return load_policy(name)
 
 
 def default_controller(env: PushableEnv):
-    from fallsafe.control import StandingPDController, ZeroController
+    """The task's own model-based controller, as `--controller pd` names it."""
+    from fallsafe.control import ConstantController, StandingPDController, ZeroController
+    from fallsafe.tasks.coman_balance import ComanBalance
     from fallsafe.tasks.coman_stand import ComanStand
     from fallsafe.tasks.model_file import ModelFileTask
 
+    if isinstance(env, ComanBalance):
+        return ZeroController(env.action_space.shape[0])  # its LQR balances; no residual
     if isinstance(env, ComanStand) and env.actuation == "pd":
         return StandingPDController(
             env.action_names, env.layout["com"], env.layout["com_vel"], env.action_scale
         )
     if isinstance(env, ModelFileTask):
         hold = env.hold_action()
-        return type("HoldController", (), {"act": lambda self, obs: hold})()
+        return ConstantController(hold)
     return ZeroController(env.action_space.shape[0])
 
 
