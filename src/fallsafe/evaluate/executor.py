@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, TypeVar
@@ -43,10 +45,23 @@ def run_jobs(
         for job in jobs:
             yield fn(job)
         return
-    # fork starts a worker in milliseconds; spawn where fork does not exist.
-    method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-    with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=mp.get_context(method)) as pool:
+    with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=_context()) as pool:
         yield from pool.map(fn, jobs)
+
+
+def _context():
+    """fork while this process has one thread and no torch: a worker starts in milliseconds.
+    Otherwise forkserver: workers fork from a clean server that has imported fallsafe once,
+    since a fork after torch or a thread pool has run can deadlock. spawn where neither
+    exists."""
+    methods = mp.get_all_start_methods()
+    if "fork" in methods and threading.active_count() == 1 and "torch" not in sys.modules:
+        return mp.get_context("fork")
+    if "forkserver" not in methods:
+        return mp.get_context("spawn")
+    context = mp.get_context("forkserver")
+    context.set_forkserver_preload(["fallsafe", "fallsafe.evaluate.region"])
+    return context
 
 
 def _run_ray(fn: Callable[[Any], Any], jobs: Sequence[Any], address: str) -> Iterator[Any]:

@@ -52,6 +52,7 @@ def test_resume_continues_from_the_checkpoint(tmp_path):
     same = BalanceTraining(BalanceConfig(**TINY), tmp_path, resume=True, log=lambda s: None)
     manifest = same.run()  # already at its budget: resumes, trains nothing more
     assert manifest["steps"] == 512 and manifest["iterations"] == 2
+    assert manifest["resumed_at_iterations"] == [2]
 
 
 def test_a_corrupt_checkpoint_is_named(tmp_path):

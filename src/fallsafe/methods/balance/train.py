@@ -181,6 +181,7 @@ class BalanceTraining:
         self.sampler = make_sampler(config)
         self.curve: list[dict[str, Any]] = []
         self.iteration = 0
+        self.resumed_at: list[int] = []  # iterations at which a killed run was resumed
         self.wall_before = 0.0
         self._start = time.perf_counter()
 
@@ -230,6 +231,7 @@ class BalanceTraining:
             "curve": self.curve,
             "sampler": self.sampler.state_dict(),
             "wall_time_s": self.wall_time(),
+            "resumed_at": self.resumed_at,
             "config": self.config.model_dump(),
         }
         save_checkpoint(self.checkpoint, model, state)
@@ -249,6 +251,7 @@ class BalanceTraining:
                     "config; resume with the same settings"
                 )
             self.iteration, self.curve = state["iteration"], state["curve"]
+            self.resumed_at = [*state.get("resumed_at", []), self.iteration]
             self.sampler.load_state_dict(state["sampler"])
             self.wall_before = state["wall_time_s"]
             self.log(f"resuming at iteration {self.iteration}, {state['num_timesteps']} steps")
@@ -273,6 +276,7 @@ class BalanceTraining:
             "steps": int(model.num_timesteps),
             "iterations": self.iteration,
             "wall_time_s": self.wall_time(),
+            "resumed_at_iterations": self.resumed_at,
             "metrics": {
                 "region": final.to_json() | {"config": None},
                 "mean_return_last_5": _mean(finished, "mean_return"),
