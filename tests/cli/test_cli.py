@@ -127,38 +127,23 @@ def test_bad_config_files(text, match, tmp_path, capsys):
 def test_model_file_that_does_not_load(tmp_path, capsys):
     bad = tmp_path / "robot.xml"
     bad.write_text("<mujoco><worldbody><body><geom type='blob'/></body></worldbody></mujoco>")
-    _fails(
-        [
+    for path, match in [
+        (bad, "does not load as MJCF/URDF"),
+        (tmp_path / "none.xml", "does not exist"),
+    ]:
+        argv = [
             "evaluate",
             "region",
             "--model",
-            str(bad),
+            str(path),
             "--push-body",
             "b",
             "--fall",
             "tilt:b:45",
             "--out",
             str(tmp_path / "r"),
-        ],
-        capsys,
-        "does not load as MJCF/URDF",
-    )
-    _fails(
-        [
-            "evaluate",
-            "region",
-            "--model",
-            str(tmp_path / "none.xml"),
-            "--push-body",
-            "b",
-            "--fall",
-            "tilt:b:45",
-            "--out",
-            str(tmp_path / "r"),
-        ],
-        capsys,
-        "does not exist",
-    )
+        ]
+        _fails(argv, capsys, match)
 
 
 def test_controller_file_that_is_not_a_policy(tmp_path, capsys):
