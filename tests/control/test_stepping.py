@@ -1,0 +1,51 @@
+import numpy as np
+import pytest
+
+from fallsafe.control.stepping import (
+    CapturePointStepper,
+    LegGeometry,
+    capture_point,
+    predicted_capture_point,
+)
+
+LEG = LegGeometry(thigh=0.2258, shin=0.201)
+
+
+@pytest.mark.parametrize("q", [(-0.2, 0.0, 0.4), (-0.6, 0.15, 0.9), (0.2, -0.25, 0.2)])
+def test_leg_inverse_kinematics_round_trips(q):
+    np.testing.assert_allclose(LEG.inverse(LEG.forward(*q)), q, atol=1e-9)
+
+
+def test_out_of_reach_points_straighten_the_leg():
+    pitch, roll, knee = LEG.inverse(np.array([0.0, 0.0, -1.0]))
+    assert 0.0 <= knee < 0.1 and roll == 0.0
+    ankle = LEG.forward(pitch, roll, knee)
+    assert ankle[0] == pytest.approx(0.0, abs=1e-9)  # still straight below the hip
+    assert -ankle[2] == pytest.approx(0.999 * (LEG.thigh + LEG.shin))
+
+
+def test_capture_point_and_its_divergence():
+    omega = np.sqrt(9.81 / 0.5)
+    xi = capture_point(np.array([0.0, 0.0]), np.array([0.5, 0.0]), 0.5)
+    assert xi[0] == pytest.approx(0.5 / omega)
+    later = predicted_capture_point(xi, np.zeros(2), 0.5, 0.3)
+    assert later[0] == pytest.approx(xi[0] * np.exp(omega * 0.3))
+    # On the capture point itself the centre of pressure holds it still.
+    np.testing.assert_allclose(predicted_capture_point(xi, xi, 0.5, 1.0), xi)
+
+
+def test_stepper_steps_only_when_the_capture_point_leaves_the_feet():
+    stepper = CapturePointStepper(com_height=0.5)
+    feet_points = np.array([[0.13, 0.07], [-0.07, 0.07], [0.13, -0.07], [-0.07, -0.07]])
+    centres = np.array([[0.03, 0.07], [0.03, -0.07]])
+    ankles = np.array([[0.0, 0.07, 0.09], [0.0, -0.07, 0.09]])
+    assert stepper.update(0.0, np.array([0.05, 0.0]), centres, feet_points, ankles) is None
+    plan = stepper.update(0.1, np.array([0.2, -0.01]), centres, feet_points, ankles)
+    assert plan is not None and plan.side == 1  # to the right: the right foot swings
+    assert 0.0 < plan.target[0] - ankles[1, 0] <= stepper.max_step
+    assert -0.07 - stepper.max_width <= plan.target[1] <= -0.07
+    mid = stepper.swing_ankle(0.1 + stepper.swing_time / 2)
+    assert mid[2] == pytest.approx(0.09 + stepper.lift)
+    assert (
+        stepper.update(0.1 + stepper.swing_time, np.zeros(2), centres, feet_points, ankles) is None
+    )  # touched down
