@@ -112,11 +112,15 @@ def main() -> None:
                 step_vec(make_subproc(args.envs, frame_skip), args.envs, args.steps, seed)
             )
         best = {k: max(v) for k, v in rows.items()}
+        # Ratios of runs made side by side, then their median: robust to a noisy machine.
+        a, b, c = (np.array(rows[k]) for k in rows)
         result["by_frame_skip"][str(frame_skip)] = {
             "env_steps_per_s": rows,
             "best_env_steps_per_s": best,
-            "ratio_b_over_a": best["b_batched_vec_env"] / best["a_physics_alone"],
-            "ratio_b_over_c": best["b_batched_vec_env"] / best["c_subproc_vec_env"],
+            "paired_ratios_b_over_a": (b / a).tolist(),
+            "paired_ratios_b_over_c": (b / c).tolist(),
+            "ratio_b_over_a": float(np.median(b / a)),
+            "ratio_b_over_c": float(np.median(b / c)),
         }
     # The task's default control rate is the headline.
     default = result["by_frame_skip"][str(args.frame_skip[0])]

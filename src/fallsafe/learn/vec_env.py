@@ -50,7 +50,8 @@ class BatchedVecEnv(VecEnv):
         self.max_episode_steps = max_episode_steps or limit or 1000
         super().__init__(len(envs), envs[0].observation_space, envs[0].action_space)
         self.threads = min(threads or default_workers(), len(envs))
-        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        # The calling thread steps the first chunk itself; the pool the others.
+        self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
         chunk = -(-len(envs) // self.threads)
         self._index_chunks = [
             range(i, min(i + chunk, len(envs))) for i in range(0, len(envs), chunk)
@@ -86,7 +87,10 @@ class BatchedVecEnv(VecEnv):
         if self._pool is None:
             self._step_chunk(range(n))
         else:
-            list(self._pool.map(self._step_chunk, self._index_chunks))
+            others = [self._pool.submit(self._step_chunk, c) for c in self._index_chunks[1:]]
+            self._step_chunk(self._index_chunks[0])
+            for future in others:
+                future.result()
         return self._obs, self._rewards, self._dones, self._infos
 
     def _step_chunk(self, indices) -> None:
