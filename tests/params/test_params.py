@@ -93,3 +93,58 @@ def test_bad_values_are_named():
         params.get("wingspan")
     with pytest.raises(FallsafeError, match="low 0.6 is above high 0.3"):
         ParameterSpace(train={"joint_damping": (0.6, 0.3)})
+
+
+@pytest.fixture
+def temporary_parameters():
+    """Register parameters for one test and remove them after it."""
+    names = []
+
+    def add(parameter):
+        names.append(parameter.name)
+        return params.register(parameter)
+
+    yield add
+    for name in names:
+        params.REGISTRY.pop(name, None)
+
+
+def test_named_bodies_and_joints(temporary_parameters):
+    import mujoco
+
+    from fallsafe.params import Parameter, Target, apply_to_model
+
+    spec = mujoco.MjSpec()
+    for i, name in enumerate(("a", "b")):
+        body = spec.worldbody.add_body(name=name, pos=[i, 0, 0])
+        body.add_joint(name=f"{name}_hinge", type=mujoco.mjtJoint.mjJNT_HINGE)
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.1, 0, 0], mass=2.0)
+    nominal = spec.compile()
+    model = spec.compile()
+    temporary_parameters(
+        Parameter("test_a_mass", Target.BODY_MASS, 2.0, "kg", (0.1, 10.0), True, selector=("a",))
+    )
+    temporary_parameters(
+        Parameter(
+            "test_b_friction",
+            Target.JOINT_FRICTION,
+            0.0,
+            "N m",
+            (0.0, 5.0),
+            False,
+            selector=("b_hinge",),
+        )
+    )
+    temporary_parameters(
+        Parameter(
+            "test_ghost_mass", Target.MASS_SCALE, 1.0, "x", (0.5, 2.0), True, selector=("ghost",)
+        )
+    )
+    apply_to_model(model, nominal, {"test_a_mass": 5.0, "test_b_friction": 0.7})
+    assert model.body("a").mass[0] == pytest.approx(5.0)
+    assert model.body("b").mass[0] == pytest.approx(2.0)
+    np.testing.assert_allclose(model.body("a").inertia, nominal.body("a").inertia * 2.5)
+    assert model.body_subtreemass[0] == pytest.approx(7.0)
+    assert model.dof_frictionloss.tolist() == [0.0, 0.7]
+    with pytest.raises(FallsafeError, match="'ghost', which the model does not have"):
+        apply_to_model(model, nominal, {"test_ghost_mass": 1.5})

@@ -12,6 +12,7 @@ from collections.abc import Mapping
 import mujoco
 import numpy as np
 
+from fallsafe.errors import FallsafeError
 from fallsafe.params.parameter import Stage, Target, get
 
 SERVO_SUFFIX = "_servo"
@@ -31,10 +32,22 @@ def servo_actuators(model: mujoco.MjModel) -> np.ndarray:
     )
 
 
+def _ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...], name: str):
+    ids = []
+    for n in names:
+        i = mujoco.mj_name2id(model, kind, n)
+        if i < 0:
+            raise FallsafeError(f"parameter '{name}' names '{n}', which the model does not have")
+        ids.append(i)
+    return np.array(ids, dtype=int)
+
+
 def apply_to_model(
     model: mujoco.MjModel, nominal: mujoco.MjModel, values: Mapping[str, float]
 ) -> None:
-    """Write model-stage `values` into `model`, starting from `nominal`'s figures."""
+    """Write model-stage `values` into `model`, starting from `nominal`'s figures.
+
+    Parameters apply in the order given; where two act on the same body, the later wins."""
     for name, value in values.items():
         parameter = get(name)
         value = parameter.check(value)
@@ -42,13 +55,30 @@ def apply_to_model(
         if target.stage is not Stage.MODEL:
             continue
         hinges = model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE
-        if target is Target.MASS_SCALE:
-            model.body_mass[:] = nominal.body_mass * value
-            model.body_inertia[:] = nominal.body_inertia * value
+        if target in (Target.MASS_SCALE, Target.BODY_MASS):
+            bodies = (
+                _ids(model, mujoco.mjtObj.mjOBJ_BODY, parameter.selector, name)
+                if parameter.selector
+                else np.arange(1, model.nbody)
+            )
+            if target is Target.MASS_SCALE:
+                scale = np.full(len(bodies), value)
+            else:
+                scale = value / nominal.body_mass[bodies]
+            model.body_mass[bodies] = nominal.body_mass[bodies] * scale
+            model.body_inertia[bodies] = nominal.body_inertia[bodies] * scale[:, None]
             _update_subtree_mass(model)
-        elif target is Target.JOINT_DAMPING:
-            dofs = model.jnt_dofadr[hinges]
-            model.dof_damping[dofs] = value
+        elif target in (Target.JOINT_DAMPING, Target.JOINT_FRICTION):
+            joints = (
+                _ids(model, mujoco.mjtObj.mjOBJ_JOINT, parameter.selector, name)
+                if parameter.selector
+                else np.flatnonzero(hinges)
+            )
+            dofs = model.jnt_dofadr[joints]
+            if target is Target.JOINT_DAMPING:
+                model.dof_damping[dofs] = value
+            else:
+                model.dof_frictionloss[dofs] = value
         elif target is Target.TORQUE_LIMIT:
             limited = model.jnt_actfrclimited.astype(bool) & hinges
             model.jnt_actfrcrange[limited] = [-value, value]

@@ -22,9 +22,11 @@ class Stage(StrEnum):
 class Target(StrEnum):
     """What a parameter changes. `fallsafe.params.apply` is the one place that applies them."""
 
-    MASS_SCALE = "mass_scale"  # every body's mass and inertia, x
+    MASS_SCALE = "mass_scale"  # the bodies' mass and inertia, x
+    BODY_MASS = "body_mass"  # the bodies' mass in kg (inertia scaled alike)
     LENGTH_SCALE = "length_scale"  # every link length, through the body builder, x
-    JOINT_DAMPING = "joint_damping"  # every hinge joint, N m s / rad
+    JOINT_DAMPING = "joint_damping"  # the joints (all hinges if none named), N m s / rad
+    JOINT_FRICTION = "joint_friction"  # dry friction of the joints, N m (N for slides)
     TORQUE_LIMIT = "torque_limit"  # every actuated joint, N m
     PD_KP = "pd_kp"  # every PD servo, N m / rad
     PD_KD = "pd_kd"  # every PD servo, N m s / rad
@@ -52,6 +54,9 @@ class Parameter:
     bounds: tuple[float, float]
     observable: bool
     description: str = ""
+    #: names of the bodies (mass targets) or joints (damping, friction) it acts on; empty:
+    #: every body, or every hinge joint
+    selector: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         lo, hi = self.bounds
