@@ -164,6 +164,30 @@ def test_controller_file_that_is_not_a_policy(tmp_path, capsys):
     )
 
 
+def test_policy_for_another_task_is_named(capsys):
+    from fallsafe.policies import shipped
+
+    policy = str(shipped("balance/postural-adaptive"))
+    _fails(
+        ["evaluate", "region", *QUICK, "--controller", policy],
+        capsys,
+        "takes observations of shape (29,), task 'fallsafe/ComanStand-v0' has (63,)",
+    )
+
+
+def test_config_that_is_not_text_or_gives_bad_task_kwargs(tmp_path, capsys):
+    binary = tmp_path / "policy.zip"
+    binary.write_bytes(b"PK\x03\x04\xff\xfe\x00\x9c")
+    _fails(["evaluate", "region", "--config", str(binary)], capsys, "is not text")
+    listed = tmp_path / "list.yaml"
+    listed.write_text("task_kwargs: [1, 2]\n")
+    _fails(
+        ["evaluate", "region", "--config", str(listed), "--task-arg", "a=1"],
+        capsys,
+        "task_kwargs = [1, 2]: expected a mapping",
+    )
+
+
 def test_failure_leaves_earlier_results_intact(tmp_path, capsys):
     out = tmp_path / "r"
     main(["evaluate", "region", *QUICK, "--out", str(out)])

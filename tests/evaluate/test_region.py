@@ -67,6 +67,13 @@ def test_grid_mode_rates_and_monotonicity_report():
     assert isinstance(result.monotonicity_violations_deg, list)
 
 
+def test_explicit_directions_round_the_circle_close_the_polygon():
+    assert RegionConfig(directions_deg=[0, 90, 180, 270]).closed()
+    assert not RegionConfig(directions_deg=[0, 45, 90]).closed()
+    assert not RegionConfig(directions=3, sector_deg=(-45, 45)).closed()
+    assert RegionConfig(directions=8).closed()
+
+
 def test_sector_and_explicit_directions():
     assert RegionConfig(directions=3, sector_deg=(-45, 45)).direction_angles_deg() == [-45, 0, 45]
     assert RegionConfig(directions_deg=[10, 20]).direction_angles_deg() == [10, 20]

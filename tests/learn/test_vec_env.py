@@ -65,3 +65,21 @@ def test_serves_stable_baselines3_ppo():
     model = PPO("MlpPolicy", vec, n_steps=16, batch_size=32, n_epochs=1, seed=0, device="cpu")
     model.learn(64)
     assert model.num_timesteps == 64
+
+
+def test_its_own_time_limit_tells_the_task_the_episode_ended():
+    from fallsafe.learn.push_sampling import AdaptivePushSampler
+    from fallsafe.tasks.coman_balance import ComanBalance
+
+    sampler = AdaptivePushSampler(8, 5.0, 1.0, 51.0, 0.8, 1.1, update_every=1)
+    vec = BatchedVecEnv(
+        [lambda: ComanBalance(push_sampler=sampler, episode_seconds=60.0)],
+        threads=1,
+        seed=0,
+        max_episode_steps=20,
+    )
+    vec.reset()
+    for _ in range(20):
+        vec.step(np.zeros((1, 12)))
+    sampler.end_iteration()
+    assert sampler.radii.max() > 5.0  # one success recorded

@@ -37,3 +37,9 @@ def test_each_criterion_detects_an_unactuated_fall_and_its_time(fall):
 def test_unknown_body_in_criterion():
     with pytest.raises(FallsafeError, match="'tail' is not in the model"):
         gym.make("fallsafe/ComanStand-v0", fall="contact:tail")
+
+
+@pytest.mark.parametrize("fall", ["tilt:com:45", "contact:com"])
+def test_com_only_with_height(fall):
+    with pytest.raises(FallsafeError, match="'com' only goes with height"):
+        gym.make("fallsafe/ComanStand-v0", fall=fall)

@@ -76,3 +76,19 @@ def test_observation_noise_and_delay_touch_only_what_the_agent_sees():
     assert 0.003 < np.std(noisy - clean) < 0.03
     np.testing.assert_array_equal(noisy, run(obs_noise=0.01)[0])  # seeded
     assert np.max(np.abs(late - clean)) > 1e-3
+
+
+def test_noise_stays_seeded_across_parameter_changes():
+    def run():
+        env = gym.make("fallsafe/ComanStand-v0", obs_noise=0.01).unwrapped
+        env.reset(seed=0)
+        obs, _ = env.reset(options={"params": {"joint_damping": 0.5}})
+        return obs
+
+    np.testing.assert_array_equal(run(), run())
+
+
+def test_push_times_must_fall_on_physics_steps():
+    env = gym.make("fallsafe/ComanStand-v0")
+    with pytest.raises(FallsafeError, match="push duration 0.003 s: expected a multiple"):
+        env.reset(options={"pushes": [Push("torso", 0.0, 10.0, 0.003, 0.5)]})

@@ -48,6 +48,8 @@ def _read_yaml(path: Path) -> dict[str, Any]:
         data = yaml.safe_load(path.read_text())
     except OSError as err:
         raise FallsafeError(f"config file '{path}': {err.strerror}") from None
+    except UnicodeDecodeError:
+        raise FallsafeError(f"config file '{path}' is not text; expected YAML") from None
     except yaml.YAMLError as err:
         raise FallsafeError(
             f"config file '{path}' is not valid YAML: {err}".splitlines()[0]
@@ -163,7 +165,10 @@ def region(
     if magnitude is not None:
         overrides["magnitude_min"], overrides["magnitude_max"] = _range(magnitude, "--magnitude")
     if task_arg:
-        settings["task_kwargs"] = {**settings.get("task_kwargs", {}), **_task_args(task_arg)}
+        given = settings.get("task_kwargs") or {}
+        if not isinstance(given, dict):
+            raise FallsafeError(f"task_kwargs = {given!r}: expected a mapping of option: value")
+        settings["task_kwargs"] = {**given, **_task_args(task_arg)}
     settings.update({k: v for k, v in overrides.items() if v is not None})
     if model is not None and task is None:
         settings["task"] = None  # a model file replaces the default task

@@ -68,8 +68,15 @@ class RegionConfig(BaseModel):
             return [float(a) for a in np.linspace(lo, hi, self.directions)]
         return [360.0 * i / self.directions for i in range(self.directions)]
 
-    def full_circle(self) -> bool:
-        return self.directions_deg is None and self.sector_deg is None
+    def closed(self) -> bool:
+        """Whether the region's polygon goes round the origin (else it closes through it)."""
+        if self.sector_deg is not None:
+            return self.sector_deg[1] - self.sector_deg[0] >= 360.0
+        if self.directions_deg is not None:
+            from fallsafe.evaluate.region import closed_polygon
+
+            return closed_polygon(self.directions_deg)
+        return True
 
 
 def validation_message(err: Exception, schema: type[BaseModel] | None = None) -> str:

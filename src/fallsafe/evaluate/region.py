@@ -29,7 +29,10 @@ def make_agent(config: RegionConfig) -> PushableEnv:
     if config.model is not None:
         from fallsafe.tasks.model_file import ModelFileTask
 
-        return ModelFileTask(config.model, config.push_body, config.fall, **config.task_kwargs)
+        try:
+            return ModelFileTask(config.model, config.push_body, config.fall, **config.task_kwargs)
+        except TypeError as err:
+            raise FallsafeError(f"model file task: {err}") from None
     kwargs = dict(config.task_kwargs)
     if config.fall is not None:
         kwargs["fall"] = config.fall
@@ -204,6 +207,33 @@ class RegionResult:
         return out
 
 
+def _check_policy_spaces(controller, env: PushableEnv, config: RegionConfig) -> None:
+    """A trained policy must fit the task's observation and action sizes."""
+    model = getattr(controller, "model", None)
+    if model is None:
+        return
+    for what, policy_space, task_space in (
+        ("observation", model.observation_space, env.observation_space),
+        ("action", model.action_space, env.action_space),
+    ):
+        if policy_space.shape != task_space.shape:
+            raise FallsafeError(
+                f"policy '{config.controller}' takes {what}s of shape {policy_space.shape}, "
+                f"task '{config.model or config.task}' has {task_space.shape}; give the task "
+                "it was trained on (its manifest.json names it)"
+            )
+
+
+def closed_polygon(directions_deg: list[float]) -> bool:
+    """Whether the directions go round the circle: no gap between neighbours (the last
+    and the first included) exceeds 180 degrees."""
+    if len(directions_deg) < 3:
+        return False
+    angles = np.sort(np.mod(directions_deg, 360.0))
+    gaps = np.diff(np.append(angles, angles[0] + 360.0))
+    return bool(gaps.max() <= 180.0 + 1e-9)
+
+
 def polygon_area(directions_deg: list[float], radii: list[float], closed: bool) -> float:
     """Area of the polygon with a vertex at each (direction, radius); an open sector is
     closed through the origin."""
@@ -222,7 +252,8 @@ def evaluate_region(
     angles = config.direction_angles_deg()
     # Validate the agent here, in this process, so a bad input fails before any pool starts.
     probe = make_agent(config)
-    make_controller(config.controller, probe, config.seed)
+    controller = make_controller(config.controller, probe, config.seed)
+    _check_policy_spaces(controller, probe, config)
     Push(
         probe.push_body if config.push_body is None else config.push_body, 0.0, 0.0, config.duration
     ).body_id(probe.model)
@@ -259,6 +290,6 @@ def evaluate_region(
                 result.max_force_N.append(float(mags[first_fail - 1]) if first_fail else 0.0)
                 result.saturated.append(bool(ok.all()))
     result.max_impulse_Ns = [f * config.duration for f in result.max_force_N]
-    result.area_N2 = polygon_area(angles, result.max_force_N, config.full_circle())
+    result.area_N2 = polygon_area(angles, result.max_force_N, config.closed())
     result.wall_time_s = time.perf_counter() - start
     return result

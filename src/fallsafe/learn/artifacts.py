@@ -64,6 +64,8 @@ def save_checkpoint(folder: Path, model, state: dict[str, Any]) -> None:
     save_model(model, staging / "model.zip")
     write_json(staging / "state.json", state)
     old = folder.with_name(f".{folder.name}.old")
+    if old.exists() and folder.exists():
+        shutil.rmtree(old)  # left by a crash after an earlier swap
     if folder.exists():
         os.replace(folder, old)
     os.replace(staging, folder)
@@ -71,7 +73,19 @@ def save_checkpoint(folder: Path, model, state: dict[str, Any]) -> None:
         shutil.rmtree(old)
 
 
+def _complete(folder: Path) -> bool:
+    return (folder / "model.zip").is_file() and (folder / "state.json").is_file()
+
+
+def checkpoint_exists(folder: Path) -> bool:
+    """A checkpoint, or the previous one that a crash mid-swap left behind."""
+    return folder.exists() or _complete(folder.with_name(f".{folder.name}.old"))
+
+
 def load_checkpoint(folder: Path, algorithm_cls, env) -> tuple[Any, dict[str, Any]]:
+    old = folder.with_name(f".{folder.name}.old")
+    if not folder.exists() and _complete(old):
+        os.replace(old, folder)  # a crash between the two renames of a save
     model_path, state_path = folder / "model.zip", folder / "state.json"
     if not model_path.is_file() or not state_path.is_file():
         raise FallsafeError(f"checkpoint '{folder}': expected model.zip and state.json in it")

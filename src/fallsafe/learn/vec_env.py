@@ -97,7 +97,11 @@ class BatchedVecEnv(VecEnv):
         for i in indices:
             env = self.envs[i]
             obs, self._rewards[i], terminated, truncated, info = env.step(self._actions[i])
-            truncated = truncated or (self._steps[i] >= self.max_episode_steps and not terminated)
+            if self._steps[i] >= self.max_episode_steps and not (terminated or truncated):
+                truncated = True
+                end_episode = getattr(env, "end_episode", None)
+                if end_episode is not None:  # the task did not end it: tell it, as a success
+                    end_episode(success=True)
             if terminated or truncated:
                 info["terminal_observation"] = np.array(obs)
                 info["TimeLimit.truncated"] = bool(truncated)

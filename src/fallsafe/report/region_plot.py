@@ -49,7 +49,7 @@ def plot_region(result: RegionResult, path: Path) -> None:
         fig.colorbar(sc, ax=ax, label="success rate", shrink=0.8)
     f = np.asarray(result.max_force_N)
     x, y = f * np.cos(angles), f * np.sin(angles)
-    if result.config.full_circle():
+    if result.config.closed():
         x, y = np.append(x, x[0]), np.append(y, y[0])
     else:
         x, y = np.concatenate([[0], x, [0]]), np.concatenate([[0], y, [0]])

@@ -45,6 +45,8 @@ class BoundFallCriterion:
         self.floor_geoms: set[int] = set()
         self.watched: np.ndarray = np.zeros(model.nbody, dtype=bool)
         body = criterion.body
+        if body == "com" and criterion.kind != "height":
+            raise FallsafeError(f"fall criterion '{criterion}': 'com' only goes with height")
         if body not in ("com", "nonfoot"):
             self.body_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
             if self.body_id < 0:

@@ -97,9 +97,9 @@ class PushableEnv(gym.Env):
         apply_to_model(self.model, self.nominal_model, stages[Stage.MODEL])
         self.data = mujoco.MjData(self.model)
         self._bind()
-        self.sensor = DelayedSensor(
-            delay=stages[Stage.TASK].get("sensor_delay", 0.0), noise_std=self.obs_noise
-        )
+        # Keep the sensor (and its seeded noise) across parameter changes.
+        self.sensor.delay = stages[Stage.TASK].get("sensor_delay", 0.0)
+        self.sensor.noise_std = self.obs_noise
         self._params = dict(values)
 
     @property
@@ -112,6 +112,7 @@ class PushableEnv(gym.Env):
             push.body_id(self.model)
         self.total_mass = float(self.model.body_subtreemass[0])
         self.dt = self.model.opt.timestep * self.frame_skip
+        self.metadata = {**type(self).metadata, "render_fps": round(1.0 / self.dt)}
 
     # --- gymnasium API ------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -141,8 +142,16 @@ class PushableEnv(gym.Env):
         return self.sensor.observe(self.data.time, self.observe()), self._info()
 
     def set_pushes(self, pushes: Sequence[Push]) -> None:
+        dt = self.model.opt.timestep
         for push in pushes:
             push.body_id(self.model)
+            for name, seconds in (("onset", push.onset), ("duration", push.duration)):
+                steps = seconds / dt
+                if abs(steps - round(steps)) > 1e-6:
+                    raise FallsafeError(
+                        f"push {name} {seconds:g} s: expected a multiple of the physics "
+                        f"step {dt:g} s, so the impulse applied is the one reported"
+                    )
         self.pushes = list(pushes)
 
     def step(self, action: np.ndarray):

@@ -46,13 +46,28 @@ def test_resume_continues_from_the_checkpoint(tmp_path):
     BalanceTraining(BalanceConfig(**TINY), tmp_path, log=lambda s: None).run()
     with pytest.raises(FallsafeError, match="holds a checkpoint"):
         BalanceTraining(BalanceConfig(**TINY), tmp_path)
-    longer = BalanceConfig(**{**TINY, "total_steps": 1024})
+    other = BalanceConfig(**{**TINY, "seed": 5})
     with pytest.raises(FallsafeError, match="another config"):
-        BalanceTraining(longer, tmp_path, resume=True, log=lambda s: None).run()
+        BalanceTraining(other, tmp_path, resume=True, log=lambda s: None).run()
     same = BalanceTraining(BalanceConfig(**TINY), tmp_path, resume=True, log=lambda s: None)
     manifest = same.run()  # already at its budget: resumes, trains nothing more
     assert manifest["steps"] == 512 and manifest["iterations"] == 2
     assert manifest["resumed_at_iterations"] == [2]
+    longer = BalanceConfig(**{**TINY, "total_steps": 1024})  # extending the budget is fine
+    manifest = BalanceTraining(longer, tmp_path, resume=True, log=lambda s: None).run()
+    assert manifest["steps"] == 1024 and manifest["resumed_at_iterations"] == [2, 2]
+
+
+def test_resume_needs_a_checkpoint_and_survives_a_crash_mid_save(tmp_path):
+    with pytest.raises(FallsafeError, match="holds no checkpoint"):
+        BalanceTraining(BalanceConfig(**TINY), tmp_path / "none", resume=True)
+    BalanceTraining(BalanceConfig(**TINY), tmp_path, log=lambda s: None).run()
+    # A crash between the two renames of a save leaves only the previous checkpoint.
+    (tmp_path / "checkpoint").rename(tmp_path / ".checkpoint.old")
+    manifest = BalanceTraining(
+        BalanceConfig(**TINY), tmp_path, resume=True, log=lambda s: None
+    ).run()
+    assert manifest["steps"] == 512 and (tmp_path / "checkpoint" / "model.zip").is_file()
 
 
 def test_a_corrupt_checkpoint_is_named(tmp_path):

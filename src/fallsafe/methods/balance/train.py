@@ -25,6 +25,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from fallsafe.errors import FallsafeError
 from fallsafe.evaluate import RegionConfig, evaluate_region
 from fallsafe.learn.artifacts import (
+    checkpoint_exists,
     load_checkpoint,
     save_checkpoint,
     save_model,
@@ -63,6 +64,7 @@ def task_kwargs(config: BalanceConfig) -> dict[str, Any]:
         "model_based": "none" if config.method == "naive" else "lqr",
         "w_d": config.w_d,
         "episode_seconds": config.episode_seconds,
+        "torque_scale": config.torque_scale,
     }
 
 
@@ -157,6 +159,11 @@ class _Progress(BaseCallback):
         self.run.end_iteration(self.model, self._ended)
         self._ended = []
 
+    def _on_rollout_start(self) -> None:
+        # SB3 updates the policy between a rollout's end and the next one's start: measure
+        # and checkpoint here, so both see the policy that the iteration's samples trained.
+        self.run.after_update(self.model)
+
 
 class BalanceTraining:
     """One run: `run()` trains to `config.total_steps`, writes policy.zip and manifest.json."""
@@ -177,7 +184,10 @@ class BalanceTraining:
                 f"'{self.out}' holds a checkpoint of an earlier run; pass --resume to "
                 "continue it, or choose another --out"
             )
-        self.resume = resume and self.checkpoint.exists()
+        if resume and not checkpoint_exists(self.checkpoint):
+            raise FallsafeError(f"--resume: '{self.out}' holds no checkpoint to resume")
+        self.resume = resume
+        self._updated = True
         self.sampler = make_sampler(config)
         self.curve: list[dict[str, Any]] = []
         self.iteration = 0
@@ -191,7 +201,10 @@ class BalanceTraining:
             lambda: ComanBalance(push_sampler=self.sampler, **kwargs)
             for _ in range(self.config.n_envs)
         ]
-        return BatchedVecEnv(fns, seed=seed)
+        env = BatchedVecEnv(fns, seed=seed)
+        # One step past the task's own episode length: the task ends its episodes itself.
+        env.max_episode_steps = math.ceil(self.config.episode_seconds / env.envs[0].dt) + 1
+        return env
 
     def end_iteration(self, model, ended: list[tuple[float, float, bool]]) -> None:
         self.iteration += 1
@@ -210,10 +223,18 @@ class BalanceTraining:
             )
         if isinstance(self.sampler, AdaptivePushSampler):
             row["sampler_radii_N"] = self.sampler.radii.tolist()
+        self.curve.append(row)
+        self._updated = False
+
+    def after_update(self, model) -> None:
+        """After the policy update of the iteration just logged (none before the first)."""
+        if not self.curve or self._updated:
+            return
+        self._updated = True
+        row = self.curve[-1]
         if self.iteration % self.config.eval_every == 0:
             region = self.measure_region(model, self.config.eval_trials)
             row.update(region_area_N2=region.area_N2, region_max_force_N=region.max_force_N)
-        self.curve.append(row)
         self.log(_row_text(row, self.config.iterations))
         if self.iteration % self.config.checkpoint_every == 0:
             self.save_checkpoint(model)
@@ -243,17 +264,23 @@ class BalanceTraining:
         torch.set_num_threads(1)
         cls = algorithm_class(self.config)
         if self.resume:
-            env = self.make_env(self.config.seed + 7919)
+            env = self.make_env(self.config.seed)
             model, state = load_checkpoint(self.checkpoint, cls, env)
-            if state.get("config") != self.config.model_dump():
+            # The budget may grow on resume (to extend a run); nothing else may change.
+            if _without_budget(state.get("config", {})) != _without_budget(
+                self.config.model_dump()
+            ):
                 raise FallsafeError(
                     f"checkpoint '{self.checkpoint}' was made with another "
-                    "config; resume with the same settings"
+                    "config; resume with the same settings (only total_steps may change)"
                 )
             self.iteration, self.curve = state["iteration"], state["curve"]
             self.resumed_at = [*state.get("resumed_at", []), self.iteration]
             self.sampler.load_state_dict(state["sampler"])
             self.wall_before = state["wall_time_s"]
+            # Loading reseeds everything with config.seed; fresh seeds keep a resumed run
+            # from replaying the pushes and noise of its first episodes.
+            model.set_random_seed(self.config.seed + 7919 * len(self.resumed_at))
             self.log(f"resuming at iteration {self.iteration}, {state['num_timesteps']} steps")
         else:
             env = self.make_env(self.config.seed)
@@ -261,6 +288,7 @@ class BalanceTraining:
         remaining = self.config.total_steps - model.num_timesteps
         if remaining > 0:
             model.learn(remaining, callback=_Progress(self), reset_num_timesteps=False)
+            self.after_update(model)  # the last iteration's update has no rollout after it
         self.save_checkpoint(model)
         final = self.measure_region(model, trials=self.config.final_trials)
         save_model(model, self.out / "policy.zip")
@@ -288,6 +316,10 @@ class BalanceTraining:
         write_manifest(self.out, manifest)
         env.close()
         return manifest
+
+
+def _without_budget(config: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in config.items() if k != "total_steps"}
 
 
 def _mean(rows: list[dict[str, Any]], key: str) -> float | None:
