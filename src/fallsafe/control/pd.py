@@ -87,8 +87,9 @@ class StandingPDController:
         velocity = observation[self.com_velocity][:2]
         shift = self.com_gain * offset + self.velocity_gain * velocity
         action = np.zeros(self.size)
-        # Pitch about +y: a positive angle tips the shank back; a COM ahead needs it forward.
+        # Signs as measured: a COM ahead of the feet needs a larger ankle-pitch target, a COM
+        # to the left a smaller ankle-roll target (flipped, the side pushes survived fall from
+        # 51 N to 28-30 N).
         action[self.ankle_pitch] = shift[0] / self.scale
-        # Roll about +x: a positive angle tips the shank to the left (+y)... COM left: to +y.
         action[self.ankle_roll] = -shift[1] / self.scale
         return np.clip(action, -1.0, 1.0)

@@ -147,10 +147,15 @@ def _point(env, controller, c: RegionConfig, job: _Direction, magnitude: float) 
     return wins / c.trials
 
 
-def _bisect_direction(job: _Direction) -> dict[str, Any]:
+def _worker_setup(job: _Direction) -> tuple[RegionConfig, PushableEnv, Any]:
+    """In a worker: the config, the agent and its controller, built from the job."""
     c = RegionConfig(**job.config)
     env = make_agent(c)
-    controller = make_controller(c.controller, env, c.seed)
+    return c, env, make_controller(c.controller, env, c.seed)
+
+
+def _bisect_direction(job: _Direction) -> dict[str, Any]:
+    c, env, controller = _worker_setup(job)
     rates: dict[float, float] = {}
 
     def survives(magnitude: float) -> bool:
@@ -162,9 +167,7 @@ def _bisect_direction(job: _Direction) -> dict[str, Any]:
 
 
 def _grid_direction(job: _Direction) -> dict[str, Any]:
-    c = RegionConfig(**job.config)
-    env = make_agent(c)
-    controller = make_controller(c.controller, env, c.seed)
+    c, env, controller = _worker_setup(job)
     magnitudes = np.linspace(c.magnitude_min, c.magnitude_max, c.grid_points)
     return {
         "rates": [_point(env, controller, c, job, float(m)) for m in magnitudes],

@@ -148,17 +148,16 @@ class ComanBalance(ComanStand):
 
     # --- episodes -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        options = dict(options or {})
+        obs, info = super().reset(seed=seed, options=options)
         self._sampled_direction = None
-        if "pushes" not in options and self.push_sampler is not None:
-            super().reset(seed=seed)  # seeds np_random for the sampler
+        if "pushes" not in (options or {}) and self.push_sampler is not None:
+            # Drawn from the episode's seeded generator; the push starts later (onset).
             direction, magnitude = self.push_sampler.sample(self.np_random)
             self._sampled_direction = direction
-            options["pushes"] = [
-                Push(coman.TORSO, direction, magnitude, self.push_duration, self.push_onset)
-            ]
-            seed = None
-        return super().reset(seed=seed, options=options)
+            self.set_pushes(
+                [Push(coman.TORSO, direction, magnitude, self.push_duration, self.push_onset)]
+            )
+        return obs, info
 
     def end_episode(self, success: bool) -> None:
         if self._sampled_direction is not None:
