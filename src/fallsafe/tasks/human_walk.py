@@ -238,11 +238,13 @@ class HumanWalk(PushableEnv):
         heading = self._heading()
         rot = d.xmat[self.pelvis].reshape(3, 3)
         angular = heading @ (rot @ d.qvel[3:6])  # free joint's angular velocity is local
+        # Kept for reward_terms(), which follows observe() at every step.
+        self._heading_com_velocity = heading @ self.com_velocity()
         return np.concatenate(
             [
                 d.qpos[self.qadr],
                 0.1 * d.qvel[self.dadr],
-                heading @ self.com_velocity(),
+                self._heading_com_velocity,
                 0.1 * angular,
                 self._phase_features(),
                 heading @ rot[:, 2],
@@ -264,7 +266,7 @@ class HumanWalk(PushableEnv):
         phase = self.phase
         pose_error = np.sum((d.qpos[self.qadr] - self.gait.pose(phase)) ** 2)
         heading = self._heading()
-        com_error = np.sum((heading @ self.com_velocity() - [self.gait.speed, 0.0, 0.0]) ** 2)
+        com_error = np.sum((self._heading_com_velocity - [self.gait.speed, 0.0, 0.0]) ** 2)
         ee = (d.site_xpos[self.ee_sites] - d.xpos[self.pelvis]) @ heading.T
         x = phase * self.gait.samples
         lo = int(x) % self.gait.samples
