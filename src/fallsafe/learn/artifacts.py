@@ -18,6 +18,8 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from pydantic import BaseModel, ValidationError
+
 from fallsafe.errors import FallsafeError
 
 
@@ -124,6 +126,30 @@ def load_checkpoint(folder: Path, algorithm_cls, env) -> tuple[Any, dict[str, An
         first = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise FallsafeError(f"checkpoint '{folder}': model.zip does not load ({first})") from None
     return model, state
+
+
+def require_same_config(
+    checkpoint: Path, saved: Mapping[str, Any], config: BaseModel, budget: str | None = None
+) -> None:
+    """Refuse to resume `checkpoint`, written with the settings `saved`, under other ones.
+
+    Only the field `budget` (such as total_steps) may change, to extend a run. Settings
+    added to the config class since the checkpoint was written take their defaults."""
+    try:
+        then = type(config)(**saved).model_dump(mode="json")
+    except ValidationError:
+        then = dict(saved)  # settings since removed or renamed: cannot match
+    now = config.model_dump(mode="json")
+    if budget is not None:
+        then.pop(budget, None)
+        now.pop(budget, None)
+    if then != now:
+        changed = sorted(k for k in set(then) | set(now) if then.get(k) != now.get(k))
+        may = f" (only {budget} may change)" if budget else ""
+        raise FallsafeError(
+            f"checkpoint '{checkpoint}' was made with another config (differs in "
+            f"{', '.join(changed)}); resume with the same settings{may}"
+        )
 
 
 def write_manifest(folder: Path, manifest: dict[str, Any]) -> None:

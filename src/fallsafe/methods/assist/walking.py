@@ -26,9 +26,9 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 
 from fallsafe.bodies import human
-from fallsafe.errors import FallsafeError
 from fallsafe.learn.artifacts import (
     load_checkpoint,
+    require_same_config,
     run_checkpoint,
     save_checkpoint,
     save_model,
@@ -238,14 +238,7 @@ class WalkingTraining:
         if self.resume:
             self.env = self.make_env(c.seed + 7919)
             model, state = load_checkpoint(self.checkpoint, PPO, self.env)
-            # Settings added since the checkpoint was written take their defaults.
-            saved = WalkingConfig(**state.get("config", {})).model_dump()
-            saved.pop("total_steps")
-            if saved != {k: v for k, v in c.model_dump().items() if k != "total_steps"}:
-                raise FallsafeError(
-                    f"checkpoint '{self.checkpoint}' was made with another config; resume "
-                    "with the same settings (only total_steps may change)"
-                )
+            require_same_config(self.checkpoint, state.get("config", {}), c, "total_steps")
             self.iteration, self.curve = state["iteration"], state["curve"]
             self.resumed_at = [*state.get("resumed_at", []), self.iteration]
             self.wall_before = state["wall_time_s"]

@@ -22,10 +22,10 @@ import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
-from fallsafe.errors import FallsafeError
 from fallsafe.evaluate import RegionConfig, evaluate_region
 from fallsafe.learn.artifacts import (
     load_checkpoint,
+    require_same_config,
     run_checkpoint,
     save_checkpoint,
     save_model,
@@ -260,13 +260,9 @@ class BalanceTraining:
             env = self.make_env(self.config.seed)
             model, state = load_checkpoint(self.checkpoint, cls, env)
             # The budget may grow on resume (to extend a run); nothing else may change.
-            if _without_budget(state.get("config", {})) != _without_budget(
-                self.config.model_dump()
-            ):
-                raise FallsafeError(
-                    f"checkpoint '{self.checkpoint}' was made with another "
-                    "config; resume with the same settings (only total_steps may change)"
-                )
+            require_same_config(
+                self.checkpoint, state.get("config", {}), self.config, "total_steps"
+            )
             self.iteration, self.curve = state["iteration"], state["curve"]
             self.resumed_at = [*state.get("resumed_at", []), self.iteration]
             self.sampler.load_state_dict(state["sampler"])
@@ -309,10 +305,6 @@ class BalanceTraining:
         write_manifest(self.out, manifest)
         env.close()
         return manifest
-
-
-def _without_budget(config: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in config.items() if k != "total_steps"}
 
 
 def _mean(rows: list[dict[str, Any]], key: str) -> float | None:

@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from fallsafe.errors import FallsafeError
 from fallsafe.learn.artifacts import (
     load_checkpoint,
+    require_same_config,
     run_checkpoint,
     save_checkpoint,
     write_json,
@@ -282,13 +282,7 @@ class FallingTraining:
         c = self.config
         if self.resume:
             learner, state = load_checkpoint(self.checkpoint, Learner, None)
-            saved = {k: v for k, v in state.get("config", {}).items() if k != "iterations"}
-            now = {k: v for k, v in c.model_dump(mode="json").items() if k != "iterations"}
-            if saved != now:
-                raise FallsafeError(
-                    f"checkpoint '{self.checkpoint}' was made with another config; resume "
-                    "with the same settings (only iterations may change)"
-                )
+            require_same_config(self.checkpoint, state.get("config", {}), c, "iterations")
             self.iteration, self.curve = state["iteration"], state["curve"]
             self.resumed_at = [*state.get("resumed_at", []), self.iteration]
             self.wall_before = state["wall_time_s"]

@@ -34,7 +34,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from fallsafe.errors import FallsafeError
-from fallsafe.learn.artifacts import write_json, write_manifest
+from fallsafe.learn.artifacts import require_same_config, write_json, write_manifest
 from fallsafe.learn.vec_env import BatchedVecEnv
 from fallsafe.methods.relay.discovery import next_node_mean
 from fallsafe.methods.relay.graph import RelayGraph, RelayNode, run_episodes
@@ -139,11 +139,11 @@ class RelayTraining:
         if resume:
             if not state.exists():
                 raise FallsafeError(f"--resume: '{out}' holds no checkpoint to resume")
-            saved = json.loads(state.read_text())
-            if saved["config"] != config.model_dump():
-                raise FallsafeError(
-                    f"checkpoint '{state}' was made with another config; resume with the same"
-                )
+            try:
+                saved = json.loads(state.read_text())
+            except json.JSONDecodeError as err:
+                raise FallsafeError(f"checkpoint '{state}' is corrupt ({err})") from None
+            require_same_config(state, saved.get("config", {}), config)
             self.graph = RelayGraph.load(self.out / "graph")
             self.curve, self.samples = saved["curve"], saved["samples"]
             self.wall_before = saved["wall_time_s"]

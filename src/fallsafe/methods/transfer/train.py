@@ -32,6 +32,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from fallsafe.errors import FallsafeError
 from fallsafe.learn.artifacts import (
     load_checkpoint,
+    require_same_config,
     run_checkpoint,
     save_checkpoint,
     save_model,
@@ -232,11 +233,7 @@ class TransferTraining:
             raise FallsafeError(
                 f"checkpoint '{self.checkpoint}': unreadable state ({err})"
             ) from None
-        if state.get("config") != self.config.model_dump(mode="json"):
-            raise FallsafeError(
-                f"checkpoint '{self.checkpoint}' was made with another config; resume with "
-                "the same settings"
-            )
+        require_same_config(self.checkpoint, state.get("config", {}), self.config)
         return state
 
     def _record_states(self, venv) -> None:
