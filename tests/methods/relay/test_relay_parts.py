@@ -22,6 +22,16 @@ def test_threshold_separates_a_known_value_function():
     assert t.good_fraction == pytest.approx(good.mean())
 
 
+def test_threshold_stays_a_lower_bound_when_the_few_bad_states_have_high_values():
+    """A tree would split off the two bad states at the top, good below; "good when V > t"
+    labels most right with t below every state, not above them all."""
+    v = np.linspace(0.0, 1.0, 100)
+    good = v < 0.985
+    t = fit_threshold(v, good)
+    assert t.value < v.min()
+    assert t.confusion == [[0, 2], [0, 98]]
+
+
 def test_labels_beat_the_mean_return_of_rollouts_that_did_not_fail():
     returns = np.array([10.0, 9.0, 8.0, 2.0, 1.0])
     failed = np.array([False, False, False, True, True])

@@ -27,6 +27,7 @@ class Threshold:
     confusion: list[list[int]]  # rows: true bad, good; columns: predicted bad, good
     good_fraction: float
     value_spread: float  # std of V over the drawn states (the scale of margins)
+    sampling_factor: float = 1.5  # the draw's covariance, times the node's start's
 
     def to_json(self) -> dict:
         return {
@@ -34,6 +35,7 @@ class Threshold:
             "confusion": self.confusion,
             "good_fraction": self.good_fraction,
             "value_spread": self.value_spread,
+            "sampling_factor": self.sampling_factor,
         }
 
 
@@ -59,10 +61,22 @@ def fit_threshold(state_values: np.ndarray, good: np.ndarray) -> Threshold:
         # Leaves 1 (V <= split) and 2 (V > split) hold the class weights [bad, good].
         left, right = tree.tree_.value[1, 0], tree.tree_.value[2, 0]
         if right[1] / right.sum() <= left[1] / left.sum():
-            value = float(v.max() + 1e-6)
+            value = _best_lower_bound(v[:, 0], good)
     predicted = v[:, 0] > value
     confusion = [
         [int(np.sum(~good & ~predicted)), int(np.sum(~good & predicted))],
         [int(np.sum(good & ~predicted)), int(np.sum(good & predicted))],
     ]
     return Threshold(value, confusion, float(good.mean()), float(v.std()))
+
+
+def _best_lower_bound(v: np.ndarray, good: np.ndarray) -> float:
+    """The threshold t whose rule "good when V > t" labels the most states right (the
+    higher t among equals): used when the tree's split puts good states below it."""
+    order = np.sort(np.unique(v))
+    candidates = np.concatenate(
+        [[order[0] - 1e-6], (order[:-1] + order[1:]) / 2, [order[-1] + 1e-6]]
+    )
+    right = [np.sum((v > t) == good) for t in candidates]
+    best = np.flatnonzero(right == np.max(right))[-1]
+    return float(candidates[best])

@@ -78,6 +78,12 @@ class RelayConfig(BaseModel):
     gamma: float = Field(0.99, gt=0, le=1)
     net: list[int] = Field(default_factory=lambda: [64, 64])
     threshold_states: int = Field(100, ge=10, description="rollouts of ComputeThreshold")
+    threshold_widening: float = Field(
+        8.0,
+        ge=1,
+        description="while all drawn states are good, widen the draw up to this many times "
+        "the thesis's 1.5 x covariance (1: the thesis's draw only)",
+    )
     good_margin: float = Field(
         2.0, ge=0, description="std below the mean return still good (0: the thesis's rule)"
     )
@@ -210,25 +216,46 @@ class RelayTraining:
         steps = steps or self.config.steps_per_node
         model.learn(steps, reset_num_timesteps=False)
         self.samples += steps
-        box = self.probe.state_high - self.probe.state_low
-        zone_std = np.maximum(start.std * np.sqrt(1.5), 0.02 * box)
+        # The zone's scale comes with the threshold (compute_threshold).
         return RelayNode(
-            start,
-            parent,
-            model,
-            samples=steps,
-            chain=chain,
-            zone_std=zone_std,
-            zone_radius=self.config.zone_radius,
+            start, parent, model, samples=steps, chain=chain, zone_radius=self.config.zone_radius
         )
 
     def compute_threshold(self, node: RelayNode, relay: bool) -> None:
-        """ComputeThreshold (module threshold), with V refit by regression if asked."""
+        """ComputeThreshold (module threshold), with V refit by regression if asked.
+
+        States come from the node's start with 1.5 times its covariance; while every one
+        of them is good, the policy handles more than that, and the draw widens (doubling
+        the covariance, up to `threshold_widening` times 1.5) so the tree finds where good
+        states end. The node's zone widens with it: its threshold was checked there."""
+        c = self.config
+        factor = 1.5
+        while True:
+            states, returns, discounted, failed = self._threshold_rollouts(node, relay, factor)
+            good = label_states(returns, failed, c.good_margin)
+            if not good.all() or factor * 2 > 1.5 * c.threshold_widening:
+                break
+            factor *= 2
+        node.threshold = fit_threshold(values(node.model, self.probe, states), good)
+        node.threshold.sampling_factor = factor
+        box = self.probe.state_high - self.probe.state_low
+        node.zone_std = np.maximum(node.start.std * np.sqrt(factor), 0.02 * box)
+        if c.refit_value:
+            node.threshold_before_refit = node.threshold
+            _refit_value(node.model, self.probe, states, discounted)
+            node.threshold = fit_threshold(values(node.model, self.probe, states), good)
+            node.threshold.sampling_factor = factor
+
+    def _threshold_rollouts(
+        self, node: RelayNode, relay: bool, factor: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(states, returns, discounted returns, failed) of the node's policy from states
+        drawn with `factor` times its start's covariance."""
         c = self.config
         states = np.array(
             [
                 self.probe.project(s)
-                for s in node.start.widened(1.5).sample(self.rng, c.threshold_states)
+                for s in node.start.widened(factor).sample(self.rng, c.threshold_states)
             ]
         )
         env = make_task(c.task)
@@ -251,12 +278,7 @@ class RelayTraining:
             returns.append(total)
             discounted.append(disc)
             failed.append(terminated and not info.get("handed_over", False))
-        good = label_states(np.array(returns), np.array(failed), c.good_margin)
-        node.threshold = fit_threshold(values(node.model, self.probe, states), good)
-        if c.refit_value:
-            node.threshold_before_refit = node.threshold
-            _refit_value(node.model, self.probe, states, np.array(discounted))
-            node.threshold = fit_threshold(values(node.model, self.probe, states), good)
+        return states, np.array(returns), np.array(discounted), np.array(failed)
 
     def evaluate(self) -> dict[str, float]:
         env = make_task(self.config.task)  # the task's own start
