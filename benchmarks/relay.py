@@ -21,8 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fallsafe.methods.relay import RelayConfig, RelayTraining
-from fallsafe.methods.relay.train import StartSpec
+from fallsafe.methods.relay import RelayConfig, RelayTraining, StartSpec
 
 TASKS = {
     "cartpole": "fallsafe/CartpoleSwingUp-v0",

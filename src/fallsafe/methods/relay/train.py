@@ -24,87 +24,24 @@ import json
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch
-from pydantic import BaseModel, ConfigDict, Field, model_validator
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from fallsafe.errors import FallsafeError
 from fallsafe.learn.artifacts import require_same_config, write_json, write_manifest
 from fallsafe.learn.vec_env import BatchedVecEnv
+from fallsafe.methods.relay.config import RelayConfig
 from fallsafe.methods.relay.discovery import next_node_mean
 from fallsafe.methods.relay.graph import RelayGraph, RelayNode, run_episodes
 from fallsafe.methods.relay.objective import RelayObjective
 from fallsafe.methods.relay.threshold import fit_threshold, label_states
 from fallsafe.methods.relay.values import value_of_observations, values
-from fallsafe.tasks import CARTPOLE_SWINGUP
 from fallsafe.tasks.relay import Gaussian, RelayStartMixin
-
-
-class StartSpec(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    mean: list[float]
-    std: list[float]
-
-
-class RelayConfig(BaseModel):
-    """One run of a relay method on one task."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    task: str = CARTPOLE_SWINGUP
-    method: Literal["auto", "manual", "nr", "cl", "one"] = "auto"
-    steps_per_node: int = Field(150_000, ge=256, description="PPO steps per node")
-    max_nodes: int = Field(6, ge=1, le=20)
-    chains: int = Field(1, ge=1, le=2, description="auto: chains from either side of the goal")
-    alpha: float = Field(30.0, ge=0, description="weight of the parent's value at handover")
-    w: float = Field(3.0, ge=0, description="pull of node discovery toward the task's start")
-    merge_distance: float = Field(0.05, gt=0, description="normalised distance that merges")
-    node_spread: float = Field(
-        3.0, gt=0, description="a discovered node's start std, times the easy start's"
-    )
-    zone_radius: float = Field(
-        3.0, gt=0, description="a good zone's reach from its node's start, in its spreads"
-    )
-    n_envs: int = Field(8, ge=1, le=256)
-    n_steps: int = Field(256, ge=8)
-    minibatch: int = Field(256, ge=8)
-    epochs: int = Field(10, ge=1)
-    learning_rate: float = Field(3e-4, gt=0)
-    gamma: float = Field(0.99, gt=0, le=1)
-    net: list[int] = Field(default_factory=lambda: [64, 64])
-    threshold_states: int = Field(100, ge=10, description="rollouts of ComputeThreshold")
-    threshold_widening: float = Field(
-        8.0,
-        ge=1,
-        description="while all drawn states are good, widen the draw up to this many times "
-        "the thesis's 1.5 x covariance (1: the thesis's draw only)",
-    )
-    good_margin: float = Field(
-        2.0, ge=0, description="std below the mean return still good (0: the thesis's rule)"
-    )
-    refit_value: bool = Field(
-        False, description="refit V by regression on the threshold rollouts' returns"
-    )
-    success_target: float = Field(0.8, gt=0, le=1)
-    eval_episodes: int = Field(20, ge=1)
-    manual_starts: list[StartSpec] | None = Field(
-        None, description="manual: node starts from the goal's side to the task's start"
-    )
-    sequence_from: str | None = Field(None, description="nr, cl, one: an auto run's folder")
-    seed: int = 0
-
-    @model_validator(mode="after")
-    def _consistent(self) -> RelayConfig:
-        if self.method == "manual" and not self.manual_starts:
-            raise ValueError("method 'manual' needs manual_starts (a list of {mean, std})")
-        if self.method in ("nr", "cl", "one") and not self.sequence_from:
-            raise ValueError(f"method '{self.method}' needs sequence_from (an auto run's folder)")
-        return self
 
 
 def make_task(task: str, start: Gaussian | None = None) -> gym.Env:
