@@ -9,27 +9,42 @@ from fallsafe.methods.relay.threshold import Threshold, fit_threshold, label_sta
 from fallsafe.tasks.relay import Gaussian
 
 
-def test_threshold_separates_a_known_value_function():
+@pytest.mark.parametrize("rule", ["accuracy", "gini"])
+def test_threshold_separates_a_known_value_function(rule):
     """V(s) = -|s|; states within 0.5 of the goal are good: the split lies at V = -0.5."""
     rng = np.random.default_rng(0)
     s = rng.uniform(-2, 2, 400)
     v = -np.abs(s)
     good = np.abs(s) < 0.5
-    t = fit_threshold(v, good)
+    t = fit_threshold(v, good, rule)
     assert t.value == pytest.approx(-0.5, abs=0.03)
     (tn, fp), (fn, tp) = t.confusion
     assert tp + tn >= 395 and tp == good.sum() - fn
     assert t.good_fraction == pytest.approx(good.mean())
 
 
-def test_threshold_stays_a_lower_bound_when_the_few_bad_states_have_high_values():
+@pytest.mark.parametrize("rule", ["accuracy", "gini"])
+def test_threshold_stays_a_lower_bound_when_the_few_bad_states_have_high_values(rule):
     """A tree would split off the two bad states at the top, good below; "good when V > t"
     labels most right with t below every state, not above them all."""
     v = np.linspace(0.0, 1.0, 100)
     good = v < 0.985
-    t = fit_threshold(v, good)
+    t = fit_threshold(v, good, rule)
     assert t.value < v.min()
     assert t.confusion == [[0, 2], [0, 98]]
+
+
+def test_accuracy_rule_keeps_the_good_states_a_gini_tree_cuts_off():
+    """99 good states and one bad one at the 41st value: Gini cuts below it 40 good states
+    with it; the accuracy rule keeps them all (one error, not forty)."""
+    v = np.linspace(0.0, 1.0, 100)
+    good = np.ones(100, bool)
+    good[40] = False
+    gini, accuracy = fit_threshold(v, good, "gini"), fit_threshold(v, good, "accuracy")
+    assert gini.confusion == [[1, 0], [40, 59]]
+    assert accuracy.value < v.min() and accuracy.confusion == [[0, 1], [0, 99]]
+    with pytest.raises(FallsafeError, match="threshold rule 'median'"):
+        fit_threshold(v, good, "median")
 
 
 def test_labels_beat_the_mean_return_of_rollouts_that_did_not_fail():

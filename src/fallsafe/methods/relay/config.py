@@ -43,6 +43,9 @@ class RelayConfig(BaseModel):
     gamma: float = Field(0.99, gt=0, le=1)
     net: list[int] = Field(default_factory=lambda: [64, 64])
     threshold_states: int = Field(100, ge=10, description="rollouts of ComputeThreshold")
+    threshold_rule: Literal["accuracy", "gini"] = Field(
+        "accuracy", description="depth-1 tree grown for accuracy, or scikit-learn's Gini tree"
+    )
     threshold_widening: float = Field(
         8.0,
         ge=1,

@@ -6,6 +6,12 @@ when its rollout did not fail (end early) and its return beats the mean return o
 rollouts that did not fail, less `margin` of their standard deviation; a depth-1
 decision tree on V(s) separates good from bad, and its split is the threshold.
 
+Which tree: scikit-learn's (`rule="gini"`) splits by Gini impurity, and with few bad
+states it cuts off many good ones: a cart-pole root with 99 good states and 1 bad one in
+the middle of their values got a split that left 40 good states below it, a zone too small
+for its child to reach. The default `rule="accuracy"` is the depth-1 tree grown for
+accuracy instead: the threshold t for which "good when V > t" labels the most states right.
+
 `margin` = 0 is the thesis's rule as stated. It labels half of the states a policy
 handles bad, which puts the threshold at the node's own median value and leaves node
 discovery no room to move toward harder states. With 1, a cart-pole root that failed from
@@ -16,9 +22,12 @@ put the threshold above them all; we default to 2 and say so beside every result
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from sklearn.tree import DecisionTreeClassifier
+
+from fallsafe.errors import FallsafeError
 
 
 @dataclass
@@ -47,11 +56,18 @@ def label_states(returns: np.ndarray, failed: np.ndarray, margin: float = 2.0) -
     return (returns > reference) & ~failed
 
 
-def fit_threshold(state_values: np.ndarray, good: np.ndarray) -> Threshold:
-    """The depth-1 tree's split of V between bad and good states, with its confusion matrix."""
+def fit_threshold(
+    state_values: np.ndarray, good: np.ndarray, rule: Literal["accuracy", "gini"] = "accuracy"
+) -> Threshold:
+    """The depth-1 tree's split of V between bad and good states, with its confusion matrix
+    (`rule`: see the module docstring)."""
+    if rule not in ("accuracy", "gini"):
+        raise FallsafeError(f"threshold rule '{rule}': expected 'accuracy' or 'gini'")
     v = np.asarray(state_values, dtype=float).reshape(-1, 1)
     good = np.asarray(good, dtype=bool)
-    if good.all() or not good.any():
+    if rule == "accuracy" and good.any() and not good.all():
+        value = _best_lower_bound(v[:, 0], good)
+    elif good.all() or not good.any():
         # One class only: every state is good (threshold below all) or none (above all).
         value = float(v.min() - 1e-6) if good.all() else float(v.max() + 1e-6)
     else:
@@ -72,7 +88,7 @@ def fit_threshold(state_values: np.ndarray, good: np.ndarray) -> Threshold:
 
 def _best_lower_bound(v: np.ndarray, good: np.ndarray) -> float:
     """The threshold t whose rule "good when V > t" labels the most states right (the
-    higher t among equals): used when the tree's split puts good states below it."""
+    higher t among equals)."""
     order = np.sort(np.unique(v))
     candidates = np.concatenate(
         [[order[0] - 1e-6], (order[:-1] + order[1:]) / 2, [order[-1] + 1e-6]]

@@ -173,14 +173,18 @@ class RelayTraining:
             if not good.all() or factor * 2 > 1.5 * c.threshold_widening:
                 break
             factor *= 2
-        node.threshold = fit_threshold(values(node.model, self.probe, states), good)
+        node.threshold = fit_threshold(
+            values(node.model, self.probe, states), good, c.threshold_rule
+        )
         node.threshold.sampling_factor = factor
         box = self.probe.state_high - self.probe.state_low
         node.zone_std = np.maximum(node.start.std * np.sqrt(factor), 0.02 * box)
         if c.refit_value:
             node.threshold_before_refit = node.threshold
             _refit_value(node.model, self.probe, states, discounted)
-            node.threshold = fit_threshold(values(node.model, self.probe, states), good)
+            node.threshold = fit_threshold(
+                values(node.model, self.probe, states), good, c.threshold_rule
+            )
             node.threshold.sampling_factor = factor
 
     def _threshold_rollouts(
