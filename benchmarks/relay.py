@@ -55,7 +55,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", choices=sorted(TASKS), default="cartpole")
     parser.add_argument("--steps-per-node", type=int, default=150_000)
-    parser.add_argument("--max-nodes", type=int, default=6)
+    parser.add_argument("--max-nodes", type=int, default=RelayConfig().max_nodes)
     parser.add_argument("--alphas", type=float, nargs="*", default=[1.0, 10.0, 30.0, 100.0])
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()

@@ -187,7 +187,7 @@ def relay(
     task: str = typer.Option(None, help="relay task id [fallsafe/CartpoleSwingUp-v0]"),
     method: str = typer.Option(None, help="auto, manual, nr, cl or one [auto]"),
     steps_per_node: int = typer.Option(None, help="PPO steps per node [150000]"),
-    max_nodes: int = typer.Option(None, help="nodes at most [6]"),
+    max_nodes: int = typer.Option(None, help="nodes at most [10]"),
     chains: int = typer.Option(None, help="auto: 1 or 2 chains [1]"),
     alpha: float = typer.Option(None, help="weight of the parent's value at handover [30]"),
     sequence_from: str = typer.Option(None, help="nr, cl, one: the auto run's folder"),

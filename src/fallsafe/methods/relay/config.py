@@ -24,10 +24,12 @@ class RelayConfig(BaseModel):
     task: str = CARTPOLE_SWINGUP
     method: Literal["auto", "manual", "nr", "cl", "one"] = "auto"
     steps_per_node: int = Field(150_000, ge=256, description="PPO steps per node")
-    max_nodes: int = Field(6, ge=1, le=20)
+    max_nodes: int = Field(10, ge=1, le=20)
     chains: int = Field(1, ge=1, le=2, description="auto: chains from either side of the goal")
     alpha: float = Field(30.0, ge=0, description="weight of the parent's value at handover")
-    w: float = Field(3.0, ge=0, description="pull of node discovery toward the task's start")
+    # On the cart-pole, w = 3 and 10 spent each node's value budget on velocity and moved
+    # the chain 0.04 of the way per node; w = 100 reached the hanging start in 8 nodes.
+    w: float = Field(100.0, ge=0, description="pull of node discovery toward the task's start")
     merge_distance: float = Field(0.05, gt=0, description="normalised distance that merges")
     node_spread: float = Field(
         3.0, gt=0, description="a discovered node's start std, times the easy start's"
