@@ -12,16 +12,20 @@ from fallsafe.tasks.human_walk import HumanWalk
 DT, PERIOD = 0.02, 1.0
 
 
-def _synthetic_walk(seconds: float = 8.0, speed: float = 1.2) -> gait.Walk:
+def _synthetic_walk(seconds: float = 8.0, speed: float = 1.2, scuff: bool = False) -> gait.Walk:
     """A walk whose left hip follows sin(2 pi phase), left foot down for phase [0, 0.6),
-    right for [0.5, 1.1): heel strikes at whole seconds (left) and half seconds (right)."""
+    right for [0.5, 1.1): heel strikes at whole seconds (left) and half seconds (right).
+    With `scuff`, each foot touches the floor again for 0.04 s, 0.12 s after its toe-off."""
     t = np.arange(1, int(seconds / DT) + 1) * DT
-    phase = (t / PERIOD) % 1.0
+    phase = np.round((t / PERIOD) % 1.0, 9) % 1.0
     joints = np.zeros((len(t), len(human.JOINTS)))
     joints[:, human.JOINTS.index("left_hip_flexion")] = np.sin(2 * np.pi * phase)
     joints[:, human.JOINTS.index("left_knee")] = np.cos(2 * np.pi * phase)
     left = phase < 0.6 - 1e-9
     right = ((phase - 0.5) % 1.0) < 0.6 - 1e-9
+    if scuff:
+        left |= (phase >= 0.72 - 1e-9) & (phase < 0.76 - 1e-9)
+        right |= (((phase - 0.5) % 1.0) >= 0.72 - 1e-9) & (((phase - 0.5) % 1.0) < 0.76 - 1e-9)
     com = np.stack([speed * t, np.zeros_like(t), np.full_like(t, 0.9)], axis=1)
     velocity = np.tile([speed, 0.0, 0.0], (len(t), 1))
     feet = np.zeros((len(t), 2, 3))
@@ -35,6 +39,7 @@ def _synthetic_walk(seconds: float = 8.0, speed: float = 1.2) -> gait.Walk:
         com,
         velocity,
         None,
+        phase=phase,
     )
 
 
@@ -53,6 +58,31 @@ def test_heel_strikes_cycles_and_curve_comparison():
     assert same["correlation"] > 0.999 and same["rms_deg"] < 1.0
     shifted = gait.compare_curves(np.roll(expected, 12), expected)
     assert shifted["correlation"] < 0.1 and shifted["rms_deg"] > 40
+
+
+def test_a_scuff_after_toe_off_is_not_a_heel_strike():
+    clean, scuffed = _synthetic_walk(), _synthetic_walk(scuff=True)
+    for foot in (0, 1):
+        assert np.array_equal(scuffed.heel_strikes(foot), clean.heel_strikes(foot))
+    assert gait.spatiotemporal(scuffed)["step_length_m"] == pytest.approx(0.6, rel=0.1)
+
+
+def test_curves_by_gait_clock_separate_joint_timing_from_foot_timing():
+    """Joints exactly on the reference by the clock, but the left foot lands at phase 0.15:
+    by clock the curves match, by heel strike they lag, and the landing phase says why."""
+    env = HumanWalk(push_max=0.0, random_phase=False)
+    record = _synthetic_walk(seconds=10.0)
+    late = (record.phase - 0.15) % 1.0
+    record.contact[:, 0] = late < 0.6
+    for joint in gait.CURVE_JOINTS:
+        k = human.JOINTS.index(joint)
+        record.joints[:, k] = env.gait.pose(record.phase, (joint,))[:, 0]
+    clock = gait.clock_curves(record, env)
+    assert all(m["correlation"] > 0.99 for m in clock["metrics"].values())
+    assert clock["left_heel_strike_phase"] == pytest.approx(0.15, abs=0.021)  # one sample
+    assert clock["left_last_lift_off_phase"] == pytest.approx(0.75, abs=0.021)
+    by_strike = gait.joint_curves(record, env)["metrics"]["left_hip_flexion"]["vs_reference"]
+    assert by_strike["correlation"] < 0.9
 
 
 def test_spatiotemporal_figures():

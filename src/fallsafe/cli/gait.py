@@ -54,6 +54,13 @@ def evaluate_gait_command(
                 f"  {joint}: r = {ref['correlation']:.2f} (Winter {norm['correlation']:.2f}), "
                 f"RMS {ref['rms_deg']:.1f} deg"
             )
+        clock = report["by_gait_clock"]
+        by_clock = ", ".join(f"{j} {m['correlation']:.2f}" for j, m in clock["metrics"].items())
+        strike = clock["left_heel_strike_phase"]
+        print(
+            f"  by the gait clock: r = {by_clock}; left heel strike at phase "
+            f"{'-' if strike is None else f'{strike:.2f}'} (reference 0)"
+        )
         st = report["spatiotemporal"]
         print(
             f"  speed {st['speed_mps']:.2f} m/s, cadence {st['cadence_steps_per_min']:.0f} "

@@ -14,8 +14,15 @@ starting at the left heel strike):
    swing (the core evaluator with `onset_phase`).
 
 A foot is on the ground when it touches the floor (its four sole spheres are its only
-colliding geoms); a heel
-strike is a foot's first contact after at least 0.1 s in the air.
+colliding geoms); a heel strike is a foot's first contact after at least 0.2 s in the air
+(a swing: a foot that scuffs the floor near toe-off leaves it for less, and at 0.1 s such
+scuffs counted as steps, which halved the step length and split cycles).
+
+Besides the heel-strike cycles, the hip and knee curves are also averaged over the
+policy's own gait clock (the phase it is given), with the phases at which the left foot
+lands and lifts: an imitation policy can follow the reference's joint angles in time
+(high correlation by clock) and still put its foot down late (lower correlation by heel
+strike, as gait labs measure it).
 """
 
 from __future__ import annotations
@@ -38,7 +45,7 @@ from fallsafe.tasks.human_walk import PUSH_DURATION, HumanWalk
 
 SAMPLES = 51
 CURVE_JOINTS = ("left_hip_flexion", "left_knee")
-MIN_AIR = 0.1  # s in the air before a contact counts as a heel strike
+MIN_AIR = 0.2  # s in the air before a contact counts as a heel strike
 
 
 @dataclass
@@ -55,6 +62,7 @@ class Walk:
     com_velocity: np.ndarray  # (T, 3)
     fall_time: float | None
     pushes: list[Push] = field(default_factory=list)
+    phase: np.ndarray | None = None  # (T,) the policy's gait clock, in [0, 1)
 
     @property
     def seconds(self) -> float:
@@ -84,7 +92,9 @@ def walk(
     feet = [m.body(f).id for f in human.FEET]  # left, right
     heels = [m.site(f"{s}_heel").id for s in human.SIDES]
     hip = m.joint("left_hip_flexion").dofadr[0]
-    rows: dict[str, list] = {k: [] for k in ("t", "q", "tau", "contact", "feet", "com", "v")}
+    rows: dict[str, list] = {
+        k: [] for k in ("t", "q", "tau", "contact", "feet", "com", "v", "phase")
+    }
     while d.time < seconds - 1e-9:
         obs, _, fallen, _, _ = env.step(policy.act(obs))
         bodies = {body for body, _, _ in floor_contacts(m, d, floor)}
@@ -96,6 +106,7 @@ def walk(
         rows["feet"].append(d.site_xpos[heels].copy())
         rows["com"].append(d.subtree_com[0].copy())
         rows["v"].append(env.com_velocity())
+        rows["phase"].append(env.phase)
         if fallen:
             break
     return Walk(
@@ -109,6 +120,7 @@ def walk(
         np.array(rows["v"]),
         env.fall_time,
         list(pushes or []),
+        np.array(rows["phase"]),
     )
 
 
@@ -162,6 +174,57 @@ def joint_curves(record: Walk, env: HumanWalk) -> dict[str, Any]:
             "vs_normative": compare_curves(mean[:, k], normative[:, k]),
         }
     return out
+
+
+def clock_curves(record: Walk, env: HumanWalk, skip_seconds: float = 1.0) -> dict[str, Any]:
+    """Hip and knee flexion averaged over the policy's gait clock (51 phase bins) against
+    the reference, and the clock phases at which the left foot lands and lifts."""
+    if record.phase is None:
+        raise FallsafeError("the walk holds no gait clock: record it with gait.walk")
+    keep = np.flatnonzero(record.time >= skip_seconds)
+    wraps = keep[1:][np.diff(record.phase[keep]) < 0]  # the clock's cycle starts
+    index = [human.JOINTS.index(j) for j in CURVE_JOINTS]
+    target = np.arange(SAMPLES) / SAMPLES
+    per_cycle = [
+        np.stack(
+            [
+                np.interp(target, record.phase[a:b], record.joints[a:b, j], period=1.0)
+                for j in index
+            ],
+            axis=1,
+        )
+        for a, b in zip(wraps[:-1], wraps[1:], strict=True)
+    ]
+    if not per_cycle:
+        raise FallsafeError("the walk holds no whole gait-clock cycle after its start")
+    mean = np.mean(per_cycle, axis=0)
+    reference = env.gait.pose(target, CURVE_JOINTS)
+    metrics = {
+        joint: compare_curves(mean[:, k], reference[:, k]) for k, joint in enumerate(CURVE_JOINTS)
+    }
+    strikes = record.heel_strikes(0)
+    strikes = strikes[record.time[strikes] >= skip_seconds]
+    lifts = np.flatnonzero(~record.contact[1:, 0] & record.contact[:-1, 0]) + 1
+    lifts = lifts[record.time[lifts] >= skip_seconds]
+    return {
+        "metrics": metrics,
+        "left_heel_strike_phase": _circular_mean(record.phase[strikes]),
+        "left_last_lift_off_phase": _circular_mean(_last_before(record, lifts, strikes)),
+        "reference": {"heel_strike_phase": 0.0, "lift_off_phase": float(env.gait.toe_off)},
+    }
+
+
+def _last_before(record: Walk, lifts: np.ndarray, strikes: np.ndarray) -> np.ndarray:
+    """The clock phase of each swing's lift-off: the last lift before each heel strike."""
+    out = [record.phase[lifts[lifts < s][-1]] for s in strikes if np.any(lifts < s)]
+    return np.array(out)
+
+
+def _circular_mean(phases: np.ndarray) -> float | None:
+    if len(phases) == 0:
+        return None
+    angle = np.angle(np.mean(np.exp(2j * np.pi * np.asarray(phases))))
+    return float((angle / (2 * np.pi)) % 1.0)
 
 
 def torque_angle_loop(record: Walk) -> dict[str, list[float]]:
@@ -341,6 +404,7 @@ def evaluate_gait(
     out["curves"] = gait["curves"]
     out["curve_metrics"] = gait["metrics"]
     out["cycles"] = gait["cycles"]
+    out["by_gait_clock"] = clock_curves(record, env)
     out["torque_angle_loop_left_hip"] = torque_angle_loop(record)
     out["spatiotemporal"] = spatiotemporal(record)
     out["reference_spatiotemporal"] = {
