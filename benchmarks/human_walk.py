@@ -11,7 +11,8 @@ steps of 2 ms, the policy at 50 Hz):
 Then, if a policy is given (default: the shipped walking/human, if present), its
 manifest's samples and wall time and `fallsafe evaluate gait`'s figures against the
 targets: 20 s walked by the default and 10 sampled bodies, hip and knee correlation with
-the reference >= 0.9, foot-placement error < 4 cm, region >= 200 N forward and backward.
+the reference >= 0.9 (cycles from heel strike to heel strike, and by the policy's gait
+clock), foot-placement error < 4 cm, region >= 200 N forward and backward.
 
     python benchmarks/human_walk.py [--policy PATH] [--repeats 3] [--train-steps 16384]
 """
@@ -86,6 +87,8 @@ def targets(report: dict) -> dict:
     if "curve_metrics" in report:
         for joint, m in report["curve_metrics"].items():
             out[f"{joint}_correlation_ge_0.9"] = m["vs_reference"]["correlation"] >= 0.9
+        for joint, m in report["by_gait_clock"]["metrics"].items():
+            out[f"{joint}_correlation_by_gait_clock_ge_0.9"] = m["correlation"] >= 0.9
         errors = [
             p["error_cm"] for p in report["foot_placement"]["pushes"] if p["error_cm"] is not None
         ]
