@@ -133,3 +133,21 @@ def test_region_pushes_at_a_gait_phase():
     assert config.onset_phase == pytest.approx(0.66 + 0.3 * 0.34, abs=0.01)
     with pytest.raises(FallsafeError, match="no gait clock"):
         push_onset(make_agent(RegionConfig(onset_phase=0.3)), RegionConfig(onset_phase=0.3))
+
+
+def test_reference_foot_phases_move_with_the_cycle():
+    """Where the reference's joint angles put the left foot down on this body: rolling the
+    table a quarter cycle moves both events a quarter cycle earlier."""
+    import dataclasses
+
+    env = HumanWalk(push_max=0.0, random_phase=False)
+    base = gait.reference_foot_phases(env)
+    assert base["heel_strike_phase"] is not None and base["lift_off_phase"] is not None
+    assert 0.3 < (base["lift_off_phase"] - base["heel_strike_phase"]) % 1.0 < 0.8  # stance
+    quarter = env.gait.samples // 4
+    env.gait = dataclasses.replace(env.gait, angles=np.roll(env.gait.angles, -quarter, axis=0))
+    rolled = gait.reference_foot_phases(env)
+    shift = quarter / env.gait.samples
+    for event in ("heel_strike_phase", "lift_off_phase"):
+        moved = (base[event] - rolled[event]) % 1.0
+        assert moved == pytest.approx(shift, abs=0.03)

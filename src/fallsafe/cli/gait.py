@@ -59,7 +59,9 @@ def evaluate_gait_command(
         strike = clock["left_heel_strike_phase"]
         print(
             f"  by the gait clock: r = {by_clock}; left heel strike at phase "
-            f"{'-' if strike is None else f'{strike:.2f}'} (reference 0)"
+            f"{'-' if strike is None else f'{strike:.2f}'} (reference 0; its joint angles put "
+            f"the heel down at {clock['reference_on_this_body']['heel_strike_phase']} on this "
+            "body)"
         )
         st = report["spatiotemporal"]
         print(

@@ -22,7 +22,8 @@ Besides the heel-strike cycles, the hip and knee curves are also averaged over t
 policy's own gait clock (the phase it is given), with the phases at which the left foot
 lands and lifts: an imitation policy can follow the reference's joint angles in time
 (high correlation by clock) and still put its foot down late (lower correlation by heel
-strike, as gait labs measure it).
+strike, as gait labs measure it). Beside them, where the reference's own joint angles put
+the left foot down and up on this body with the pelvis upright (`reference_foot_phases`).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from fallsafe.bodies import human
@@ -211,6 +213,36 @@ def clock_curves(record: Walk, env: HumanWalk, skip_seconds: float = 1.0) -> dic
         "left_heel_strike_phase": _circular_mean(record.phase[strikes]),
         "left_last_lift_off_phase": _circular_mean(_last_before(record, lifts, strikes)),
         "reference": {"heel_strike_phase": 0.0, "lift_off_phase": float(env.gait.toe_off)},
+        "reference_on_this_body": reference_foot_phases(env),
+    }
+
+
+def reference_foot_phases(
+    env: HumanWalk, samples: int = 100, tolerance: float = 0.005
+) -> dict[str, float | None]:
+    """Where the reference's joint angles put the left foot down and up on this body: each
+    phase's pose with the pelvis upright, the left foot down when its lowest sole point is
+    within `tolerance` m of the lowest of both feet. The source cycle's heel strike is at
+    phase 0 only with the pelvis motion (tilt, drop, rotation) that the reference leaves
+    out."""
+    m = env.model
+    data = mujoco.MjData(m)
+    points = {s: [m.site(f"{s}_heel").id, m.site(f"{s}_toe").id] for s in human.SIDES}
+    phases = np.arange(samples) / samples
+    down = np.zeros(samples, bool)
+    for k, phase in enumerate(phases):
+        data.qpos[:] = env.initial_qpos()
+        data.qpos[3:7] = [1.0, 0.0, 0.0, 0.0]
+        data.qpos[env.qadr] = env.gait.pose(phase)
+        mujoco.mj_kinematics(m, data)
+        left = data.site_xpos[points["left"], 2].min()
+        lowest = min(left, data.site_xpos[points["right"], 2].min())
+        down[k] = left - lowest < tolerance
+    lands = np.flatnonzero(down & ~np.roll(down, 1))
+    lifts = np.flatnonzero(~down & np.roll(down, 1))
+    return {
+        "heel_strike_phase": float(phases[lands[0]]) if len(lands) else None,
+        "lift_off_phase": float(phases[lifts[0]]) if len(lifts) else None,
     }
 
 
