@@ -80,7 +80,7 @@ def test_curves_by_gait_clock_separate_joint_timing_from_foot_timing():
     clock = gait.clock_curves(record, env)
     assert all(m["correlation"] > 0.99 for m in clock["metrics"].values())
     assert clock["left_heel_strike_phase"] == pytest.approx(0.15, abs=0.021)  # one sample
-    assert clock["left_last_lift_off_phase"] == pytest.approx(0.75, abs=0.021)
+    assert clock["left_lift_off_phase"] == pytest.approx(0.75, abs=0.021)
     by_strike = gait.joint_curves(record, env)["metrics"]["left_hip_flexion"]["vs_reference"]
     assert by_strike["correlation"] < 0.9
 
@@ -133,6 +133,23 @@ def test_region_pushes_at_a_gait_phase():
     assert config.onset_phase == pytest.approx(0.66 + 0.3 * 0.34, abs=0.01)
     with pytest.raises(FallsafeError, match="no gait clock"):
         push_onset(make_agent(RegionConfig(onset_phase=0.3)), RegionConfig(onset_phase=0.3))
+
+
+def test_lift_off_is_the_toe_off_not_a_later_scuff():
+    env = HumanWalk(push_max=0.0, random_phase=False)
+    clock = gait.clock_curves(_synthetic_walk(seconds=10.0, scuff=True), env)
+    assert clock["left_heel_strike_phase"] == pytest.approx(0.0, abs=0.021)
+    assert clock["left_lift_off_phase"] == pytest.approx(0.6, abs=0.021)
+
+
+def test_reference_foot_phases_leave_the_episode_alone():
+    env = HumanWalk(push_max=0.0, random_phase=False)
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(np.zeros(env.action_space.shape))
+    before = env.data.qpos.copy(), env.data.xpos.copy()
+    gait.reference_foot_phases(env)
+    assert np.array_equal(env.data.qpos, before[0]) and np.array_equal(env.data.xpos, before[1])
 
 
 def test_reference_foot_phases_move_with_the_cycle():

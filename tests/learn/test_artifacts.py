@@ -1,3 +1,5 @@
+import json
+
 import pytest
 from pydantic import BaseModel, ConfigDict
 
@@ -10,6 +12,7 @@ class Settings(BaseModel):
 
     total_steps: int = 100
     learning_rate: float = 3e-4
+    net: tuple[int, int] = (64, 64)  # a tuple: saved JSON holds a list
     added_later: int = 7
 
 
@@ -26,3 +29,24 @@ def test_a_resume_under_other_settings_names_what_differs():
         require_same_config("ckpt", saved, Settings(total_steps=5))  # no budget may change
     with pytest.raises(FallsafeError, match="removed_since"):
         require_same_config("ckpt", {**saved, "removed_since": 1}, Settings())
+
+
+def test_a_resume_compares_saved_json_with_the_config_in_json_form():
+    saved = json.loads(json.dumps(Settings().model_dump(mode="json")))  # as state.json holds it
+    require_same_config("ckpt", saved, Settings())
+    with pytest.raises(FallsafeError, match="net"):
+        require_same_config("ckpt", saved, Settings(net=(32, 32)))
+
+
+def test_a_checkpoint_without_a_config_is_refused():
+    for saved in (None, {}):
+        with pytest.raises(FallsafeError, match="records no config"):
+            require_same_config("ckpt", saved, Settings(), "total_steps")
+
+
+def test_settings_added_since_take_how_runs_behaved_before_them():
+    saved = {"total_steps": 100, "learning_rate": 3e-4, "net": [64, 64]}  # no added_later
+    legacy = {"added_later": 0}  # before the setting existed, runs behaved as 0
+    with pytest.raises(FallsafeError, match="added_later"):
+        require_same_config("ckpt", saved, Settings(), before_added=legacy)
+    require_same_config("ckpt", saved, Settings(added_later=0), before_added=legacy)

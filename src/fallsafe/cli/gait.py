@@ -59,9 +59,8 @@ def evaluate_gait_command(
         strike = clock["left_heel_strike_phase"]
         print(
             f"  by the gait clock: r = {by_clock}; left heel strike at phase "
-            f"{'-' if strike is None else f'{strike:.2f}'} (reference 0; its joint angles put "
-            f"the heel down at {clock['reference_on_this_body']['heel_strike_phase']} on this "
-            "body)"
+            f"{_phase(strike)} (reference 0; its joint angles put the heel down at "
+            f"{_phase(clock['reference_on_this_body']['heel_strike_phase'])} on this body)"
         )
         st = report["spatiotemporal"]
         print(
@@ -74,3 +73,7 @@ def evaluate_gait_command(
             r = report["region"]
             print(f"  region: area {r['area_N2']:.0f} N^2, max force {r['max_force_N']}")
     print(f"wrote {out / 'gait.json'}")
+
+
+def _phase(value: float | None) -> str:
+    return "-" if value is None else f"{value:.2f}"

@@ -211,7 +211,7 @@ def clock_curves(record: Walk, env: HumanWalk, skip_seconds: float = 1.0) -> dic
     return {
         "metrics": metrics,
         "left_heel_strike_phase": _circular_mean(record.phase[strikes]),
-        "left_last_lift_off_phase": _circular_mean(_last_before(record, lifts, strikes)),
+        "left_lift_off_phase": _circular_mean(_lift_offs(record, lifts, strikes)),
         "reference": {"heel_strike_phase": 0.0, "lift_off_phase": float(env.gait.toe_off)},
         "reference_on_this_body": reference_foot_phases(env),
     }
@@ -231,9 +231,8 @@ def reference_foot_phases(
     phases = np.arange(samples) / samples
     down = np.zeros(samples, bool)
     for k, phase in enumerate(phases):
-        data.qpos[:] = env.initial_qpos()
-        data.qpos[3:7] = [1.0, 0.0, 0.0, 0.0]
-        data.qpos[env.qadr] = env.gait.pose(phase)
+        data.qpos[:] = m.qpos0  # pelvis upright; only the feet's relative heights matter
+        data.qpos[env.qadr] = np.clip(env.gait.pose(phase), *env.ranges.T)
         mujoco.mj_kinematics(m, data)
         left = data.site_xpos[points["left"], 2].min()
         lowest = min(left, data.site_xpos[points["right"], 2].min())
@@ -246,9 +245,10 @@ def reference_foot_phases(
     }
 
 
-def _last_before(record: Walk, lifts: np.ndarray, strikes: np.ndarray) -> np.ndarray:
-    """The clock phase of each swing's lift-off: the last lift before each heel strike."""
-    out = [record.phase[lifts[lifts < s][-1]] for s in strikes if np.any(lifts < s)]
+def _lift_offs(record: Walk, lifts: np.ndarray, strikes: np.ndarray) -> np.ndarray:
+    """The clock phase of each toe-off: the first lift after each heel strike (a scuff's
+    later lift is not a toe-off)."""
+    out = [record.phase[lifts[lifts > s][0]] for s in strikes if np.any(lifts > s)]
     return np.array(out)
 
 

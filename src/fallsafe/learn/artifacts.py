@@ -129,16 +129,33 @@ def load_checkpoint(folder: Path, algorithm_cls, env) -> tuple[Any, dict[str, An
 
 
 def require_same_config(
-    checkpoint: Path, saved: Mapping[str, Any], config: BaseModel, budget: str | None = None
+    checkpoint: Path,
+    saved: Mapping[str, Any] | None,
+    config: BaseModel,
+    budget: str | None = None,
+    before_added: Mapping[str, Any] | None = None,
 ) -> None:
     """Refuse to resume `checkpoint`, written with the settings `saved`, under other ones.
 
-    Only the field `budget` (such as total_steps) may change, to extend a run. Settings
-    added to the config class since the checkpoint was written take their defaults."""
+    Only the field `budget` (such as total_steps) may change. A setting added to the
+    config class since the checkpoint was written takes the value in `before_added` (how
+    runs behaved before it existed) or else its default."""
+    if not saved:
+        raise FallsafeError(f"checkpoint '{checkpoint}' records no config: cannot check a resume")
+    filled = {**(before_added or {}), **saved}
+    unknown = sorted(set(filled) - set(type(config).model_fields))
+    if unknown:
+        raise FallsafeError(
+            f"checkpoint '{checkpoint}' was made with another config (settings since removed: "
+            f"{', '.join(unknown)}); resume it with the fallsafe version that wrote it"
+        )
     try:
-        then = type(config)(**saved).model_dump(mode="json")
-    except ValidationError:
-        then = dict(saved)  # settings since removed or renamed: cannot match
+        then = type(config)(**filled).model_dump(mode="json")
+    except ValidationError as err:
+        raise FallsafeError(
+            f"checkpoint '{checkpoint}' was made with another config (its settings no longer "
+            f"validate: {err.errors()[0]['msg']})"
+        ) from None
     now = config.model_dump(mode="json")
     if budget is not None:
         then.pop(budget, None)

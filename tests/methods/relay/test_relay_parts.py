@@ -137,3 +137,35 @@ def test_discovery_climbs_into_the_good_zone_from_a_start_below_the_threshold():
         value, np.array([2.5, 0.0]), np.array([5.0, 0.0]), 6.0, lambda s: s, np.array([4.0, 4.0])
     )
     assert v >= 6.0 and 1.0 < mean[0] <= 2.0 + 0.1
+
+
+@pytest.mark.parametrize("widening, expected", [(8.0, 6.0), (5.0, 6.0), (3.0, 6.0), (1.0, 1.5)])
+def test_threshold_draw_widens_while_every_state_is_good(tmp_path, monkeypatch, widening, expected):
+    """All drawn states good until the draw reaches 6x the start covariance: the threshold
+    is fitted there (at most `threshold_widening` x 1.5) and the good zone widens with it."""
+    from fallsafe.methods.relay import train
+
+    run = train.RelayTraining(
+        RelayConfig(threshold_widening=widening), tmp_path / "run", log=lambda _: None
+    )
+    draws = []
+
+    def rollouts(node, relay, factor):
+        draws.append(factor)
+        n = 20
+        states = np.zeros((n, 5))
+        failed = np.zeros(n, bool)
+        if factor >= 6.0:
+            failed[:5] = True  # the widest draws reach states the policy fails from
+        return states, np.linspace(9.0, 11.0, n), np.full(n, 1.0), failed
+
+    monkeypatch.setattr(run, "_threshold_rollouts", rollouts)
+    monkeypatch.setattr(train, "values", lambda model, task, states: np.arange(len(states)))
+    start = Gaussian(np.zeros(5), np.full(5, 0.1))
+    node = RelayNode(start, None, model=None)
+    run.compute_threshold(node, relay=True)
+    assert draws[-1] == node.threshold.sampling_factor == min(expected, 1.5 * widening)
+    assert draws == sorted(draws) and draws[0] == 1.5
+    box = run.probe.state_high - run.probe.state_low
+    floor = 0.02 * box
+    np.testing.assert_allclose(node.zone_std, np.maximum(0.1 * np.sqrt(draws[-1]), floor))

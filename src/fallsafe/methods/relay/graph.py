@@ -12,10 +12,10 @@ margins over each node's own threshold in units of that node's value spread,
 
 A value network is trusted only near the states it was trained from: a node's good zone
 is V above its threshold *and* within `zone_radius` (in every coordinate) of its start's
-mean, in units of the threshold sampling's spread (1.5 times the covariance;
-each coordinate floored at 2% of the state box). Far outside, a critic can value a state
-it has never seen above its threshold, and a child would hand over where its parent
-fails. Picking prefers the nodes whose zone holds the state.
+mean, in units of the threshold sampling's spread (1.5 times the covariance, or the
+wider draw the threshold took; each coordinate floored at 2% of the state box). Far
+outside, a critic can value a state it has never seen above its threshold, and a child
+would hand over where its parent fails. Picking prefers the nodes whose zone holds the state.
 """
 
 from __future__ import annotations

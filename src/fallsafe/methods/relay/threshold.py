@@ -1,6 +1,7 @@
 """ComputeThreshold: the value above which a node's policy handles a state.
 
-States are drawn from the node's distribution with 1.5 times its covariance and rolled out
+States are drawn from the node's distribution with 1.5 times its covariance (wider while
+every drawn state is good; see `RelayTraining.compute_threshold`) and rolled out
 with the node's policy (on the node's own objective, handovers included). A state is good
 when its rollout did not fail (end early) and its return beats the mean return of the
 rollouts that did not fail, less `margin` of their standard deviation; a depth-1
@@ -29,6 +30,8 @@ from sklearn.tree import DecisionTreeClassifier
 
 from fallsafe.errors import FallsafeError
 
+THRESHOLD_DRAW = 1.5  # the thesis's draw: 1.5 times the node's start covariance
+
 
 @dataclass
 class Threshold:
@@ -36,7 +39,7 @@ class Threshold:
     confusion: list[list[int]]  # rows: true bad, good; columns: predicted bad, good
     good_fraction: float
     value_spread: float  # std of V over the drawn states (the scale of margins)
-    sampling_factor: float = 1.5  # the draw's covariance, times the node's start's
+    sampling_factor: float = THRESHOLD_DRAW  # the draw's covariance over the start's
 
     def to_json(self) -> dict:
         return {
@@ -93,6 +96,6 @@ def _best_lower_bound(v: np.ndarray, good: np.ndarray) -> float:
     candidates = np.concatenate(
         [[order[0] - 1e-6], (order[:-1] + order[1:]) / 2, [order[-1] + 1e-6]]
     )
-    right = [np.sum((v > t) == good) for t in candidates]
+    right = np.array([np.sum((v > t) == good) for t in candidates])
     best = np.flatnonzero(right == np.max(right))[-1]
     return float(candidates[best])

@@ -39,7 +39,7 @@ from fallsafe.methods.relay.config import RelayConfig
 from fallsafe.methods.relay.discovery import next_node_mean
 from fallsafe.methods.relay.graph import RelayGraph, RelayNode, run_episodes
 from fallsafe.methods.relay.objective import RelayObjective
-from fallsafe.methods.relay.threshold import fit_threshold, label_states
+from fallsafe.methods.relay.threshold import THRESHOLD_DRAW, fit_threshold, label_states
 from fallsafe.methods.relay.values import value_of_observations, values
 from fallsafe.tasks.relay import Gaussian, RelayStartMixin
 
@@ -86,7 +86,9 @@ class RelayTraining:
                 saved = json.loads(state.read_text())
             except json.JSONDecodeError as err:
                 raise FallsafeError(f"checkpoint '{state}' is corrupt ({err})") from None
-            require_same_config(state, saved.get("config", {}), config)
+            # Runs before these settings existed used the Gini tree and no widening.
+            legacy = {"threshold_rule": "gini", "threshold_widening": 1.0}
+            require_same_config(state, saved.get("config"), config, before_added=legacy)
             self.graph = RelayGraph.load(self.out / "graph")
             self.curve, self.samples = saved["curve"], saved["samples"]
             self.wall_before = saved["wall_time_s"]
@@ -166,13 +168,14 @@ class RelayTraining:
         the covariance, up to `threshold_widening` times 1.5) so the tree finds where good
         states end. The node's zone widens with it: its threshold was checked there."""
         c = self.config
-        factor = 1.5
+        factor = THRESHOLD_DRAW
         while True:
             states, returns, discounted, failed = self._threshold_rollouts(node, relay, factor)
             good = label_states(returns, failed, c.good_margin)
-            if not good.all() or factor * 2 > 1.5 * c.threshold_widening:
+            widest = THRESHOLD_DRAW * c.threshold_widening
+            if not good.all() or factor >= widest:
                 break
-            factor *= 2
+            factor = min(2 * factor, widest)
         node.threshold = fit_threshold(
             values(node.model, self.probe, states), good, c.threshold_rule
         )
