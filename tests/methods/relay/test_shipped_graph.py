@@ -1,0 +1,20 @@
+import gymnasium as gym
+import numpy as np
+
+from fallsafe.methods.relay import RelayGraph
+from fallsafe.methods.relay.graph import run_episodes
+from fallsafe.policies import shipped
+from fallsafe.tasks import CARTPOLE_SWINGUP
+
+
+def test_shipped_cartpole_graph_swings_the_pole_up_from_hanging():
+    """The shipped AUTO graph loads, hands over along its chain, and earns far more from the
+    hanging start than doing nothing (which earns almost nothing)."""
+    graph = RelayGraph.load(shipped("relay/cartpole-auto"))
+    assert graph.task == CARTPOLE_SWINGUP and len(graph.nodes) >= 2
+    env = gym.make(CARTPOLE_SWINGUP)
+    controller = graph.controller()
+    relayed = run_episodes(env, controller.act, 1, seed=10_000, reset=controller.reset)
+    assert controller.handovers  # it relayed
+    still = run_episodes(env, lambda obs: np.zeros(env.action_space.shape), 1, seed=10_000)
+    assert relayed["mean_return"] > 100.0 > 10 * max(still["mean_return"], 1.0)
