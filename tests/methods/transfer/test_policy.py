@@ -7,18 +7,20 @@ from fallsafe.methods.transfer.rollout import evaluate_returns
 from fallsafe.policies import shipped
 
 
+@pytest.mark.parametrize("task", ["cartpole", "hopper", "walker2d"])
 @pytest.mark.parametrize("method", ["eap", "dr", "up"])
-def test_shipped_policy_reproduces_its_manifest(method):
-    policy, manifest = TransferPolicy.load(shipped(f"transfer/cartpole-{method}"))
+def test_shipped_policy_reproduces_its_manifest(task, method):
+    policy, manifest = TransferPolicy.load(shipped(f"transfer/{task}-{method}"))
     assert (policy.error_fn is not None) == (method == "eap")
     testing = manifest["environments"]["testing"]
     returns = evaluate_returns(
         manifest["task"], manifest["observed"], policy.act, testing, seed=manifest["seed"]
     )
     expected = np.array(manifest["metrics"]["test_returns"])
-    # Float rounding differs with torch's thread count and batch shapes; an episode on the
-    # edge of failing may tip either way (seen: 1 in 20), the rest replay exactly.
-    assert np.mean(np.array(returns) == expected) >= 0.9
+    # Float rounding differs with torch's thread count and batch shapes (a hopper return by
+    # 3e-4 of its 300); an episode on the edge of failing may tip either way (seen: 1 in
+    # 20), the rest replay.
+    assert np.mean(np.isclose(returns, expected, rtol=1e-5, atol=1e-2)) >= 0.9
 
 
 def test_a_folder_that_is_not_a_policy_is_named(tmp_path):
