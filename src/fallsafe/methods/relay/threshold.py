@@ -60,15 +60,18 @@ def label_states(returns: np.ndarray, failed: np.ndarray, margin: float = 2.0) -
 
 
 def fit_threshold(
-    state_values: np.ndarray, good: np.ndarray, rule: Literal["accuracy", "gini"] = "accuracy"
+    state_values: np.ndarray,
+    good: np.ndarray,
+    rule: Literal["accuracy", "gini"] = "accuracy",
+    sampling_factor: float = THRESHOLD_DRAW,
 ) -> Threshold:
     """The depth-1 tree's split of V between bad and good states, with its confusion matrix
-    (`rule`: see the module docstring)."""
+    (`rule`: see the module docstring; `sampling_factor`: the draw the states came from)."""
     if rule not in ("accuracy", "gini"):
         raise FallsafeError(f"threshold rule '{rule}': expected 'accuracy' or 'gini'")
     v = np.asarray(state_values, dtype=float).reshape(-1, 1)
     good = np.asarray(good, dtype=bool)
-    if rule == "accuracy" and good.any() and not good.all():
+    if rule == "accuracy":  # one class only included: below every value, or above
         value = _best_lower_bound(v[:, 0], good)
     elif good.all() or not good.any():
         # One class only: every state is good (threshold below all) or none (above all).
@@ -86,7 +89,7 @@ def fit_threshold(
         [int(np.sum(~good & ~predicted)), int(np.sum(~good & predicted))],
         [int(np.sum(good & ~predicted)), int(np.sum(good & predicted))],
     ]
-    return Threshold(value, confusion, float(good.mean()), float(v.std()))
+    return Threshold(value, confusion, float(good.mean()), float(v.std()), sampling_factor)
 
 
 def _best_lower_bound(v: np.ndarray, good: np.ndarray) -> float:

@@ -168,27 +168,24 @@ class RelayTraining:
         the covariance, up to `threshold_widening` times 1.5) so the tree finds where good
         states end. The node's zone widens with it: its threshold was checked there."""
         c = self.config
-        factor = THRESHOLD_DRAW
+        factor, widest = THRESHOLD_DRAW, THRESHOLD_DRAW * c.threshold_widening
         while True:
             states, returns, discounted, failed = self._threshold_rollouts(node, relay, factor)
             good = label_states(returns, failed, c.good_margin)
-            widest = THRESHOLD_DRAW * c.threshold_widening
             if not good.all() or factor >= widest:
                 break
             factor = min(2 * factor, widest)
         node.threshold = fit_threshold(
-            values(node.model, self.probe, states), good, c.threshold_rule
+            values(node.model, self.probe, states), good, c.threshold_rule, factor
         )
-        node.threshold.sampling_factor = factor
         box = self.probe.state_high - self.probe.state_low
         node.zone_std = np.maximum(node.start.std * np.sqrt(factor), 0.02 * box)
         if c.refit_value:
             node.threshold_before_refit = node.threshold
             _refit_value(node.model, self.probe, states, discounted)
             node.threshold = fit_threshold(
-                values(node.model, self.probe, states), good, c.threshold_rule
+                values(node.model, self.probe, states), good, c.threshold_rule, factor
             )
-            node.threshold.sampling_factor = factor
 
     def _threshold_rollouts(
         self, node: RelayNode, relay: bool, factor: float
