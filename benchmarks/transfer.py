@@ -9,10 +9,12 @@ spread over seeds, beside the thesis's ratios (EAP above DR by 60-116%, above UP
 12-77%). `--ablation horizon` adds EAP with T = 1, 3, 5, 8; `--ablation error` the full
 error against the projected one; `--ablation reference` EAP with three reference
 environments drawn from the training ranges; `--ablation split` EAP and DR with three
-random splits of the parameters into observable and hidden. Runs resume from their
-checkpoints when killed.
+random splits of the parameters into observable and hidden; `--ablation-seeds N` runs the
+ablations on the first N seeds only (the three methods keep `--seeds`). Runs resume from
+their checkpoints when killed; `--jobs` trainings run at a time.
 
     python benchmarks/transfer.py --task cartpole --seeds 4
+    python benchmarks/transfer.py --task hopper --seeds 4 --ablation-seeds 1 --ablation horizon
 """
 
 from __future__ import annotations
@@ -62,6 +64,8 @@ def main() -> None:
         "--ablation", action="append", default=[],
         choices=["horizon", "error", "reference", "split"],
     )  # fmt: skip
+    parser.add_argument("--ablation-seeds", type=int, default=None)
+    parser.add_argument("--jobs", type=int, default=2, help="trainings at a time")
     parser.add_argument("--root", type=Path, default=Path("runs/transfer-bench"))
     parser.add_argument(
         "--sensitivity", action="store_true", help="sweep each parameter for seed 0's policies"
@@ -69,8 +73,10 @@ def main() -> None:
     args = parser.parse_args()
     steps = args.steps or BUDGET[args.task]
     args.root.mkdir(parents=True, exist_ok=True)
-    seeds = range(args.seeds)
-    jobs = [(m, s, [], "") for m in ("eap", "dr", "up") for s in seeds]
+    if args.ablation_seeds is not None and not 1 <= args.ablation_seeds <= args.seeds:
+        parser.error(f"--ablation-seeds must be between 1 and --seeds ({args.seeds})")
+    jobs = [(m, s, [], "") for m in ("eap", "dr", "up") for s in range(args.seeds)]
+    seeds = range(args.ablation_seeds or args.seeds)
     if "horizon" in args.ablation:
         jobs += [("eap", s, ["--horizon", str(t)], f"horizon{t}") for t in (1, 3, 8) for s in seeds]
     if "error" in args.ablation:
@@ -82,7 +88,7 @@ def main() -> None:
         for k, names in enumerate(_splits(args.task, 3)):
             jobs += [("eap", s, ["--observable", ",".join(names)], f"split{k}") for s in seeds]
     start = time.perf_counter()
-    with ThreadPoolExecutor(2) as pool:  # two trainings at a time: one per core
+    with ThreadPoolExecutor(args.jobs) as pool:  # default two at a time: one per core
         manifests = list(
             pool.map(lambda j: train(args.task, j[0], j[1], steps, args.root, j[2], j[3]), jobs)
         )
@@ -108,6 +114,7 @@ def main() -> None:
         "budget": {
             "steps_per_run": steps,
             "seeds": args.seeds,
+            "ablation_seeds": len(seeds),
             "ppo": "8 envs x 256 steps per iteration, minibatch 256, other SB3 defaults",
             "training_s_one_core": sum(m["wall_time_s"] for m in manifests),
             "this_call_s": time.perf_counter() - start,  # runs already done are reused
