@@ -81,3 +81,30 @@ def test_baselines_take_the_auto_runs_sequence(tmp_path):
     auto_graph = RelayGraph.load(auto / "graph")
     assert nr["nodes"] == 2
     assert np.allclose(nr_graph.nodes[1].start.mean, auto_graph.nodes[1].start.mean)
+
+
+def test_one_resumes_after_the_quarters_it_finished(tmp_path, monkeypatch):
+    """Killed after two of its four quarters, ONE resumes from the saved policy and trains
+    only the two left: the curve keeps the rows done before and the samples add up."""
+    auto = tmp_path / "auto"
+    RelayTraining(RelayConfig(**dict(TINY, max_nodes=1)), auto, log=lambda _: None).run()
+    config = RelayConfig(method="one", sequence_from=str(auto), **dict(TINY, max_nodes=1))
+    out = tmp_path / "one"
+    real = RelayTraining.checkpoint
+
+    def killed_after_two(self):
+        real(self)
+        if len(self.curve) == 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(RelayTraining, "checkpoint", killed_after_two)
+    with pytest.raises(KeyboardInterrupt):
+        RelayTraining(config, out, log=lambda _: None).run()
+    before = json.loads((out / "checkpoint.json").read_text())
+    monkeypatch.setattr(RelayTraining, "checkpoint", real)
+    manifest = RelayTraining(config, out, resume=True, log=lambda _: None).run()
+    curve = json.loads((out / "curve.json").read_text())
+    assert len(curve) == 4 and curve[:2] == before["curve"]
+    quarter = curve[0]["samples"]
+    assert [row["samples"] for row in curve] == [quarter * (k + 1) for k in range(4)]
+    assert manifest["steps"] == 4 * quarter

@@ -14,8 +14,9 @@
 
 Every method writes `graph.json` and `node_K.zip` (a one-node graph for cl and one),
 `curve.json` (return and success from the task's own start against samples used) and
-`manifest.json`. A run checkpoints after every node (the graph so far) and resumes from
-there; samples count training steps and the threshold rollouts.
+`manifest.json`. A run checkpoints after every node (the graph so far; cl and one after
+every quarter of a stage) and resumes from there; samples count training steps and the
+threshold rollouts.
 """
 
 from __future__ import annotations
@@ -374,19 +375,27 @@ class RelayTraining:
             ) from None
 
     def _train_single(self, model: PPO, stages: list[tuple[Gaussian, int]]) -> None:
-        """One policy through `stages` (start, steps), evaluated every 1/4 of a stage."""
-        node = RelayNode(stages[0][0], None, model)
-        self.graph.nodes = [node]
-        for start, steps in stages:
+        """One policy through `stages` (start, steps), evaluated and checkpointed every 1/4
+        of a stage. Resumed, it goes on from the saved policy after the quarters done (one
+        curve row each); the reward normaliser's running spread starts afresh."""
+        if self.resumed and self.graph.nodes:
+            node = self.graph.nodes[0]
+            model = node.model
+        else:
+            node = RelayNode(stages[0][0], None, model)
+            self.graph.nodes = [node]
+        quarters = [(start, max(steps // 4, 1)) for start, steps in stages for _ in range(4)]
+        done, stage_env = len(self.curve), None  # quarters done before a resume
+        for k, (start, steps) in enumerate(quarters[done:], start=done):
+            if stage_env is None or k % 4 == 0:  # one env per stage
+                stage_env = self.node_env(start, None, False, self.config.seed + k - k % 4)
+                model.set_env(stage_env)
             node.start = start
-            env = self.node_env(start, None, False, self.config.seed + len(self.curve))
-            model.set_env(env)
-            for _ in range(4):
-                model.learn(max(steps // 4, 1), reset_num_timesteps=False)
-                self.samples += max(steps // 4, 1)
-                node.samples = self.samples
-                self.record(f"{self.config.method} at {start.mean.round(2).tolist()}")
-        self.checkpoint()
+            model.learn(steps, reset_num_timesteps=False)
+            self.samples += steps
+            node.samples = self.samples
+            self.record(f"{self.config.method} at {start.mean.round(2).tolist()}")
+            self.checkpoint()
 
     def run(self) -> dict[str, Any]:
         torch.set_num_threads(1)
