@@ -8,9 +8,12 @@ own start against samples), final return and success rate (a finished run's meas
 again with the current execution), the thresholds' confusion
 matrices, returns against alpha; and relay_<task>.png. Beside them, the thesis's claims:
 AUTO and MANUAL above the baselines, AUTO more sample-efficient than MANUAL, AUTO above NR,
-insensitive to alpha once it is large enough.
+insensitive to alpha once it is large enough. MANUAL runs on the tasks that name subtasks
+(cart-pole, hopper, humanoid). The humanoid, as in the thesis, runs MANUAL only (walk in
+the sagittal plane, then come back into it from off the plane; execution switches to
+non-parent nodes), and the baselines take MANUAL's sequence.
 
-    python benchmarks/relay.py [--task cartpole|hopper|walker-pushed|walker-getup]
+    python benchmarks/relay.py [--task cartpole|hopper|walker-pushed|walker-getup|humanoid]
         [--steps-per-node 150000] [--alphas 1 10 30 100] [--seed 0]
 """
 
@@ -20,40 +23,28 @@ import argparse
 import json
 from pathlib import Path
 
-import numpy as np
-
 from fallsafe.methods.relay import RelayConfig, RelayGraph, RelayTraining, StartSpec
 from fallsafe.methods.relay.graph import run_episodes
 from fallsafe.methods.relay.train import make_task
+from fallsafe.tasks import (
+    CARTPOLE_SWINGUP,
+    HOPPER_GETUP,
+    HUMANOID_OFF_PLANE,
+    WALKER_GETUP,
+    WALKER_PUSHED,
+)
 
 TASKS = {
-    "cartpole": "fallsafe/CartpoleSwingUp-v0",
-    "hopper": "fallsafe/HopperGetUp-v0",
-    "walker-pushed": "fallsafe/WalkerPushed-v0",
-    "walker-getup": "fallsafe/WalkerGetUp-v0",
+    "cartpole": CARTPOLE_SWINGUP,
+    "hopper": HOPPER_GETUP,
+    "walker-pushed": WALKER_PUSHED,
+    "walker-getup": WALKER_GETUP,
+    "humanoid": HUMANOID_OFF_PLANE,
 }
-# MANUAL's subtasks, from the goal's side to the task's start (cart-pole: pole angles).
-MANUAL = {
-    "cartpole": [
-        StartSpec(
-            mean=[0.0, float(np.cos(th)), float(np.sin(th)), 0.0, 0.0],
-            std=[0.1, 0.0, 0.1, 0.2, 0.3],
-        )
-        for th in (0.2, 1.0, 2.0)
-    ]
-    + [StartSpec(mean=[0.0, -1.0, 0.0, 0.0, 0.0], std=[0.02, 0.0, 0.02, 0.02, 0.02])],
-    # Hopper (relay state: z, torso pitch, thigh, leg, foot, then their 6 velocities): at
-    # rest, the torso tipped back ever further to lying on its back (pitch -pi/2, the task's
-    # start); each start is lifted clear of the floor when drawn.
-    "hopper": [
-        StartSpec(
-            mean=[1.25 if pitch > -0.1 else 0.1, pitch] + [0.0] * 9,
-            std=[0.005, 0.05] + [0.005] * 3 + [0.005] * 6,
-        )
-        for pitch in (-0.05, -0.5, -1.0)
-    ]
-    + [StartSpec(mean=[0.1, -np.pi / 2] + [0.0] * 9, std=[0.02] * 11)],
-}
+# The thesis learns the humanoid with MANUAL only (in the sagittal plane, then back into it),
+# its execution free to switch to non-parent nodes; the baselines take MANUAL's sequence.
+MANUAL_ONLY = {"humanoid"}
+SWITCH = {"humanoid": "best"}
 RUNS = Path("runs/relay-bench")
 
 
@@ -71,7 +62,7 @@ def remeasured(manifest: dict, out: Path) -> dict:
     to it compare with new ones; what training measured stays under metrics.at_training."""
     config = manifest["config"]
     graph = RelayGraph.load(out / "graph")
-    controller = graph.controller()
+    controller = graph.controller(config.get("switch", "parent"))
     result = run_episodes(
         make_task(graph.task),
         controller.act,
@@ -94,21 +85,30 @@ def main() -> None:
     args = parser.parse_args()
     task = TASKS[args.task]
     base = dict(
-        task=task, steps_per_node=args.steps_per_node, max_nodes=args.max_nodes, seed=args.seed
+        task=task,
+        steps_per_node=args.steps_per_node,
+        max_nodes=args.max_nodes,
+        seed=args.seed,
+        switch=SWITCH.get(args.task, "parent"),
     )
     tag = f"{args.task}-{args.steps_per_node // 1000}k-s{args.seed}"
-    results = {"auto": run(RelayConfig(method="auto", **base), f"{tag}-auto")}
-    auto_folder = str(RUNS / f"{tag}-auto")
-    if args.task in MANUAL:
+    results = {}
+    if args.task not in MANUAL_ONLY:
+        results["auto"] = run(RelayConfig(method="auto", **base), f"{tag}-auto")
+    subtasks = make_task(task).unwrapped.subtasks  # MANUAL's, given in the config
+    if subtasks:
+        starts = [StartSpec(mean=g.mean.tolist(), std=g.std.tolist()) for g in subtasks]
         results["manual"] = run(
-            RelayConfig(method="manual", manual_starts=MANUAL[args.task], **base), f"{tag}-manual"
+            RelayConfig(method="manual", manual_starts=starts, **base), f"{tag}-manual"
         )
+    reference = "auto" if "auto" in results else "manual"  # the baselines' node sequence
     for method in ("nr", "cl", "one"):
         results[method] = run(
-            RelayConfig(method=method, sequence_from=auto_folder, **base), f"{tag}-{method}"
+            RelayConfig(method=method, sequence_from=str(RUNS / f"{tag}-{reference}"), **base),
+            f"{tag}-{method}",
         )
     alphas = {}
-    for alpha in args.alphas:
+    for alpha in args.alphas if "auto" in results else []:
         manifest = (
             results["auto"]
             if alpha == 30.0
@@ -127,27 +127,28 @@ def main() -> None:
         }
         for m, r in results.items()
     }
-    claims = {
-        "auto_above_baselines": all(
-            summary["auto"]["mean_return"] > summary[m]["mean_return"] for m in ("nr", "cl", "one")
-        ),
-        "auto_above_nr": summary["auto"]["mean_return"] > summary["nr"]["mean_return"],
-    }
-    if "manual" in summary:
-        claims["manual_above_baselines"] = all(
-            summary["manual"]["mean_return"] > summary[m]["mean_return"]
-            for m in ("nr", "cl", "one")
-        )
-        claims["auto_fewer_samples_than_manual"] = (
-            summary["auto"]["samples"] < summary["manual"]["samples"]
-        )
+    baselines = ("nr", "cl", "one")
+    claims = {}
+    for method in ("auto", "manual"):
+        if method in summary:
+            claims[f"{method}_above_baselines"] = all(
+                summary[method]["mean_return"] > summary[m]["mean_return"] for m in baselines
+            )
+    if "auto" in summary:
+        claims["auto_above_nr"] = summary["auto"]["mean_return"] > summary["nr"]["mean_return"]
+        if "manual" in summary:
+            claims["auto_fewer_samples_than_manual"] = (
+                summary["auto"]["samples"] < summary["manual"]["samples"]
+            )
     result = {
         "budget": {
             "task": task,
             "steps_per_node": args.steps_per_node,
             "max_nodes": args.max_nodes,
             "seed": args.seed,
-            "alphas": args.alphas,
+            "alphas": sorted(float(a) for a in alphas),
+            "execution": SWITCH.get(args.task, "parent"),
+            "baselines_sequence_from": reference,
         },
         "methods": summary,
         "curves": curves,

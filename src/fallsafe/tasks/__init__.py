@@ -14,6 +14,7 @@ CARTPOLE_SWINGUP = "fallsafe/CartpoleSwingUp-v0"
 HOPPER_GETUP = "fallsafe/HopperGetUp-v0"
 WALKER_PUSHED = "fallsafe/WalkerPushed-v0"
 WALKER_GETUP = "fallsafe/WalkerGetUp-v0"
+HUMANOID_OFF_PLANE = "fallsafe/HumanoidOffPlane-v0"
 
 if COMAN_STAND not in registry:
     # 5 s episodes at the default 100 Hz control.
@@ -35,6 +36,7 @@ for _id, _entry, _steps in (
     (HOPPER_GETUP, "HopperGetUp", 1000),
     (WALKER_PUSHED, "WalkerPushed", 1000),
     (WALKER_GETUP, "WalkerGetUp", 1000),
+    (HUMANOID_OFF_PLANE, "HumanoidOffPlane", 1000),
 ):
     if _id not in registry:
         register(_id, entry_point=f"fallsafe.tasks.relay:{_entry}", max_episode_steps=_steps)
@@ -51,6 +53,7 @@ for _id, _entry in (
 __all__ = [
     "CARTPOLE_SWINGUP",
     "HOPPER_GETUP",
+    "HUMANOID_OFF_PLANE",
     "WALKER_GETUP",
     "WALKER_PUSHED",
     "CARTPOLE",

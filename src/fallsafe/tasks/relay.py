@@ -8,7 +8,8 @@ the goal (`easy_starts`, one per side for multiple chains), box bounds of the st
 state of every task here is its observation; `observe_states` (the identity, but for
 the velocities gymnasium clips) maps states to observations differentiably (torch), so
 node discovery can step through a value network; `success()` says whether the episode just ended
-solved the task.
+solved the task; `subtasks` are the starts of the MANUAL method (the user's subtasks, from
+the goal's side to the task's start), where a task has them.
 
 - fallsafe/CartpoleSwingUp-v0: starts with the pole hanging, the cart at rest; relay
   state its observation (x, cos theta, sin theta, xdot, thetadot); success: upright
@@ -18,10 +19,16 @@ solved the task.
 - fallsafe/WalkerPushed-v0: starts standing but moving back at 2 m/s; relay state the
   observation (17); success: not fallen after 1000 steps, ahead of where it started.
 - fallsafe/WalkerGetUp-v0: starts lying on its back at rest; success as the hopper's.
+- fallsafe/HumanoidOffPlane-v0: starts standing but knocked out of the sagittal plane
+  (turned, leaning sideways, drifting sideways); relay state the observation (45: qpos
+  without x and y, qvel); success as the hopper's. The thesis's MANUAL subtasks for it:
+  walk from starts in the sagittal plane (`in_plane_start`), then from the task's start
+  back into that node's zone.
 
-Hopper and walker are gymnasium's `Hopper-v5` and `Walker2d-v5` (same bodies, state,
-action and reward); the get-up tasks do not end an episode when the body is unhealthy
-(it starts so), the pushed walker does (a fall is a failure).
+Hopper, walker and humanoid are gymnasium's `Hopper-v5`, `Walker2d-v5` and `Humanoid-v5`
+(same bodies, action and reward; the humanoid observes only qpos and qvel); the get-up
+tasks do not end an episode when the body is unhealthy (it starts so), the pushed walker
+and the humanoid do (a fall is a failure).
 """
 
 from __future__ import annotations
@@ -34,6 +41,7 @@ import mujoco
 import numpy as np
 import torch
 from gymnasium.envs.mujoco.hopper_v5 import HopperEnv
+from gymnasium.envs.mujoco.humanoid_v5 import HumanoidEnv
 from gymnasium.envs.mujoco.walker2d_v5 import Walker2dEnv
 
 from fallsafe.bodies import cartpole
@@ -78,6 +86,7 @@ class RelayStartMixin:
     task_start: Gaussian
     easy_starts: tuple[Gaussian, ...]
     start: Gaussian
+    subtasks: tuple[Gaussian, ...] = ()
 
     def project(self, state: np.ndarray) -> np.ndarray:
         """The nearest state that the environment allows (default: inside the box)."""
@@ -129,6 +138,11 @@ class CartpoleSwingUp(RelayStartMixin, gym.Env):
             Gaussian(np.array([0.0, np.cos(a), np.sin(a), 0.0, 0.0]), spread) for a in (0.2, -0.2)
         )
         self.start = start or self.task_start
+        # MANUAL: the pole 0.2, 1 and 2 rad from upright, then hanging.
+        self.subtasks = tuple(
+            Gaussian(np.array([0.0, np.cos(th), np.sin(th), 0.0, 0.0]), spread)
+            for th in (0.2, 1, 2)
+        ) + (self.task_start,)
         self._upright_steps = 0
 
     def project(self, state: np.ndarray) -> np.ndarray:
@@ -178,48 +192,60 @@ class CartpoleSwingUp(RelayStartMixin, gym.Env):
 # --- hopper and walker from gymnasium -------------------------------------------------
 class _GymnasiumRelay(RelayStartMixin):
     """Relay starts on a gymnasium MuJoCo locomotion env: the relay state is its
-    observation (qpos without x, then qvel)."""
+    observation (qpos without the horizontal position, then qvel); its first coordinate is
+    the root's height."""
 
-    lying: bool = False  # the task starts lying on the ground
     success_seconds = 2.0
+    unobserved_qpos = 1  # leading qpos entries left out of the state: x (y too in 3D)
 
     def _setup_relay(self, task_mean: np.ndarray, task_std: float, easy_std: float) -> None:
-        nq = self.model.nq
+        nq, u = self.model.nq, self.unobserved_qpos
         self._nq = nq
-        low = np.concatenate([[0.0, -np.pi], np.full(nq - 3, -2.6), np.full(self.model.nv, -10.0)])
+        low = np.concatenate(
+            [[0.0, -np.pi], np.full(nq - u - 2, -2.6), np.full(self.model.nv, -10.0)]
+        )
         self.state_low, self.state_high = low, -low
         self.state_high[0] = 2.0
         self.task_start = Gaussian(self.project(task_mean), np.full(len(task_mean), task_std))
-        standing = np.concatenate([self.init_qpos[1:], self.init_qvel])
-        self.easy_starts = (Gaussian(standing, np.full(len(standing), easy_std)),)
+        self.easy_starts = (Gaussian(self.standing(), np.full(len(low), easy_std)),)
         self.start = self.task_start
         self._healthy_steps = 0
         self._start_x = 0.0
 
+    def standing(self) -> np.ndarray:
+        """The relay state of gymnasium's own start: standing at rest."""
+        return np.concatenate([self.init_qpos[self.unobserved_qpos :], self.init_qvel])
+
+    def _qpos(self, state: np.ndarray) -> np.ndarray:
+        u = self.unobserved_qpos
+        return np.concatenate([np.zeros(u), state[: self._nq - u]])
+
     def _state_to_sim(self, state: np.ndarray) -> None:
-        qpos = np.concatenate([[0.0], state[: self._nq - 1]])
-        self.set_state(qpos, state[self._nq - 1 :])
+        self.set_state(self._qpos(state), state[self._nq - self.unobserved_qpos :])
 
     def project(self, state: np.ndarray) -> np.ndarray:
         """Inside the box, then lifted out of the ground (no body below the floor)."""
         state = np.clip(state, self.state_low, self.state_high)
         data = mujoco.MjData(self.model)
-        data.qpos[:] = np.concatenate([[0.0], state[: self._nq - 1]])
+        data.qpos[:] = self._qpos(state)
+        height = self.unobserved_qpos
+        ground = self.model.geom_bodyid == 0  # self-contacts do not move with the height
         for _ in range(3):
             mujoco.mj_forward(self.model, data)
-            depth = min((c.dist for c in data.contact[: data.ncon]), default=0.0)
+            floor = (c.dist for c in data.contact[: data.ncon] if ground[c.geom].any())
+            depth = min(floor, default=0.0)
             if depth >= -1e-4:
                 break
-            data.qpos[1] += -depth + 1e-3
+            data.qpos[height] += -depth + 1e-3
         state = state.copy()
-        state[0] = data.qpos[1]
+        state[0] = data.qpos[height]
         return state
 
     def relay_state(self) -> np.ndarray:
-        return np.concatenate([self.data.qpos[1:], self.data.qvel]).copy()
+        return np.concatenate([self.data.qpos[self.unobserved_qpos :], self.data.qvel]).copy()
 
     def observe_states(self, states: torch.Tensor) -> torch.Tensor:
-        # gymnasium clips the velocities it observes to +/-10.
+        # gymnasium's hopper and walker clip the velocities they observe to +/-10.
         nq = self._nq - 1
         return torch.cat([states[..., :nq], torch.clamp(states[..., nq:], -10.0, 10.0)], -1)
 
@@ -253,6 +279,15 @@ class HopperGetUp(_GymnasiumRelay, HopperEnv):
     def __init__(self, start: Gaussian | None = None, **kwargs: Any):
         HopperEnv.__init__(self, terminate_when_unhealthy=False, **kwargs)
         self._setup_relay(_lying(self.init_qpos, self.model.nv), 0.02, 0.005)
+        # MANUAL: at rest with the torso tipped back ever further, then lying on its back
+        # (each start is lifted clear of the floor when drawn).
+        self.subtasks = tuple(
+            Gaussian(
+                np.array([1.25 if pitch > -0.1 else 0.1, pitch] + [0.0] * 9),
+                np.array([0.005, 0.05] + [0.005] * 9),
+            )
+            for pitch in (-0.05, -0.5, -1.0)
+        ) + (Gaussian(np.array([0.1, -np.pi / 2] + [0.0] * 9), np.full(11, 0.02)),)
         if start is not None:
             self.start = start
 
@@ -274,8 +309,7 @@ class WalkerPushed(_GymnasiumRelay, Walker2dEnv):
 
     def __init__(self, start: Gaussian | None = None, **kwargs: Any):
         Walker2dEnv.__init__(self, **kwargs)
-        standing = np.concatenate([self.init_qpos[1:], self.init_qvel])
-        pushed = standing.copy()
+        pushed = self.standing()
         pushed[self.model.nq - 1] = -2.0  # x velocity
         self._setup_relay(pushed, 0.005, 0.005)
         if start is not None:
@@ -283,3 +317,57 @@ class WalkerPushed(_GymnasiumRelay, Walker2dEnv):
 
     def success(self) -> bool:
         return bool(self.is_healthy and self.data.qpos[0] - self._start_x > 0.0)
+
+
+class HumanoidOffPlane(_GymnasiumRelay, HumanoidEnv):
+    """Humanoid-v5 standing but knocked out of the sagittal plane: walk forward.
+
+    The task's start: turned `yaw` (0.3 rad) off the x axis, leaning `roll` (0.1 rad)
+    sideways, drifting sideways at `drift` (0.5 m/s) and rolling at 0.5 rad/s. The
+    sagittal plane's start (`in_plane_start`, also the easy start): gymnasium's standing
+    start with its reset noise (0.01). Relay state: qpos without x and y (height, torso
+    quaternion, 17 joints), then qvel (23): 45 numbers, the observation (no centre-of-mass
+    inertias, velocities, actuator or contact forces, so that node discovery and zones see
+    the state the policy sees)."""
+
+    unobserved_qpos = 2
+    yaw, roll, drift = 0.3, 0.1, 0.5
+
+    def __init__(self, start: Gaussian | None = None, **kwargs: Any):
+        HumanoidEnv.__init__(
+            self,
+            include_cinert_in_observation=False,
+            include_cvel_in_observation=False,
+            include_qfrc_actuator_in_observation=False,
+            include_cfrc_ext_in_observation=False,
+            **kwargs,
+        )
+        self._nq = self.model.nq
+        off_plane = self.standing()
+        quat = np.zeros(4)
+        mujoco.mju_mulQuat(quat, _axis_quat(2, self.yaw), _axis_quat(0, self.roll))
+        off_plane[1:5] = quat
+        nq = self.model.nq - self.unobserved_qpos
+        off_plane[nq + 1] = self.drift  # world y velocity
+        off_plane[nq + 3] = 0.5  # roll rate (about the torso's own x axis)
+        self._setup_relay(off_plane, 0.01, 0.01)
+        self.in_plane_start = self.easy_starts[0]
+        self.subtasks = (self.in_plane_start, self.task_start)
+        if start is not None:
+            self.start = start
+
+    def project(self, state: np.ndarray) -> np.ndarray:
+        """The torso's quaternion normalised, then inside the box and out of the ground."""
+        state = np.array(state, dtype=float)
+        norm = np.linalg.norm(state[1:5])
+        state[1:5] = (1.0, 0.0, 0.0, 0.0) if norm < 1e-9 else state[1:5] / norm
+        return super().project(state)
+
+    def observe_states(self, states: torch.Tensor) -> torch.Tensor:
+        return states  # the humanoid observes its velocities unclipped
+
+
+def _axis_quat(axis: int, angle: float) -> np.ndarray:
+    quat = np.zeros(4)
+    quat[0], quat[1 + axis] = np.cos(angle / 2), np.sin(angle / 2)
+    return quat

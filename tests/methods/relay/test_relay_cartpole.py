@@ -1,5 +1,6 @@
 import json
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -108,3 +109,40 @@ def test_one_resumes_after_the_quarters_it_finished(tmp_path, monkeypatch):
     quarter = curve[0]["samples"]
     assert [row["samples"] for row in curve] == [quarter * (k + 1) for k in range(4)]
     assert manifest["steps"] == 4 * quarter
+
+
+def test_manual_trains_through_the_tasks_own_subtasks(tmp_path):
+    """Without manual_starts, MANUAL's nodes start where the task's subtasks say, each the
+    child of the one before; a task without subtasks, or starts of the wrong size, are
+    refused before any training."""
+    from fallsafe.tasks import CARTPOLE_SWINGUP, WALKER_PUSHED
+
+    RelayTraining(RelayConfig(method="manual", **TINY), tmp_path / "m", log=lambda _: None).run()
+    graph = RelayGraph.load(tmp_path / "m" / "graph")
+    subtasks = gym.make(CARTPOLE_SWINGUP).unwrapped.subtasks
+    assert [n.parent for n in graph.nodes] == [None, 0]
+    for node, subtask in zip(graph.nodes, subtasks, strict=False):
+        assert np.allclose(node.start.mean, subtask.mean)
+    walker = RelayConfig(method="manual", task=WALKER_PUSHED, **TINY)
+    with pytest.raises(FallsafeError, match="names no subtasks"):
+        RelayTraining(walker, tmp_path / "w", log=lambda _: None).run()
+    wrong = RelayConfig(method="manual", manual_starts=[{"mean": [0.0], "std": [0.1]}], **TINY)
+    with pytest.raises(FallsafeError, match="5 numbers"):
+        RelayTraining(wrong, tmp_path / "x", log=lambda _: None).run()
+    assert not (tmp_path / "w").exists() and not (tmp_path / "x").exists()
+
+
+def test_humanoid_manual_graph_walks_in_plane_then_returns_to_it(tmp_path):
+    """The humanoid's MANUAL graph: the root from the sagittal plane's start, its child
+    from the task's off-plane start handing over into the root's zone; the run's
+    evaluation switches between nodes freely (switch 'best')."""
+    from fallsafe.tasks import HUMANOID_OFF_PLANE
+
+    config = RelayConfig(method="manual", task=HUMANOID_OFF_PLANE, switch="best", **TINY)
+    manifest = RelayTraining(config, tmp_path / "h", log=lambda _: None).run()
+    graph = RelayGraph.load(tmp_path / "h" / "graph")
+    root, child = graph.nodes
+    task = gym.make(HUMANOID_OFF_PLANE).unwrapped
+    assert np.allclose(root.start.mean, task.in_plane_start.mean)
+    assert np.allclose(child.start.mean, task.task_start.mean) and child.parent == 0
+    assert manifest["config"]["switch"] == "best" and manifest["nodes"] == 2

@@ -141,8 +141,6 @@ def test_picking_prefers_covering_zones_and_else_the_nearest_zone():
 
 
 def test_config_checks():
-    with pytest.raises(ValueError, match="manual_starts"):
-        RelayConfig(method="manual")
     with pytest.raises(ValueError, match="sequence_from"):
         RelayConfig(method="one")
     with pytest.raises(FallsafeError, match="empty"):

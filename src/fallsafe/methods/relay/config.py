@@ -63,15 +63,20 @@ class RelayConfig(BaseModel):
     success_target: float = Field(0.8, gt=0, le=1)
     eval_episodes: int = Field(20, ge=1)
     manual_starts: list[StartSpec] | None = Field(
-        None, description="manual: node starts from the goal's side to the task's start"
+        None,
+        description="manual: node starts from the goal's side to the task's start "
+        "(None: the task's own subtasks)",
+    )
+    switch: Literal["parent", "best"] = Field(
+        "parent",
+        description="execution: hand over to the parent only, or re-pick the best node at "
+        "every step (switching to non-parent nodes)",
     )
     sequence_from: str | None = Field(None, description="nr, cl, one: an auto run's folder")
     seed: int = 0
 
     @model_validator(mode="after")
     def _consistent(self) -> RelayConfig:
-        if self.method == "manual" and not self.manual_starts:
-            raise ValueError("method 'manual' needs manual_starts (a list of {mean, std})")
         if self.method in ("nr", "cl", "one") and not self.sequence_from:
             raise ValueError(f"method '{self.method}' needs sequence_from (an auto run's folder)")
         return self

@@ -5,7 +5,8 @@
   relay objective; until the graph succeeds from the task's own start (or `max_nodes`).
   With two chains, the second starts on the other side of the goal and merges into the
   first where a discovered mean comes near one of the first chain's nodes.
-- manual: the same, through node starts the user gives (no discovery).
+- manual: the same, through node starts the user gives (no discovery; by default the
+  task's own subtasks).
 - nr: the nodes of an auto graph (`sequence_from`), each policy trained on the task's
   own reward from its node's start, without the relay reward or the value termination.
 - cl: one policy trained through the auto graph's starts in order, warm-started at each.
@@ -224,7 +225,7 @@ class RelayTraining:
 
     def evaluate(self) -> dict[str, float]:
         env = make_task(self.config.task)  # the task's own start
-        controller = self.graph.controller()
+        controller = self.graph.controller(self.config.switch)
         result = run_episodes(
             env,
             controller.act,
@@ -341,6 +342,25 @@ class RelayTraining:
             return task.task_start
         return Gaussian(mean, c.node_spread * task.easy_starts[0].std)
 
+    def manual_starts(self) -> list[Gaussian]:
+        """MANUAL's node starts: the config's, else the task's own subtasks."""
+        c = self.config
+        if c.manual_starts is None:
+            if not self.probe.subtasks:
+                raise FallsafeError(
+                    f"method 'manual': task '{c.task}' names no subtasks; give manual_starts "
+                    "(a list of {mean, std} relay states) in the config"
+                )
+            return list(self.probe.subtasks)
+        size = len(self.probe.task_start.mean)
+        starts = [Gaussian(np.array(s.mean), np.array(s.std)) for s in c.manual_starts]
+        if not starts or any(len(g.mean) != size for g in starts):
+            raise FallsafeError(
+                f"manual_starts: expected a non-empty list of relay states of {size} numbers "
+                f"for {c.task}"
+            )
+        return starts
+
     def sequence(self) -> RelayGraph:
         folder = Path(self.config.sequence_from)
         graph = RelayGraph.load(folder / "graph" if (folder / "graph").exists() else folder)
@@ -403,7 +423,7 @@ class RelayTraining:
         if c.method == "auto":
             self.run_auto()
         elif c.method == "manual":
-            self.run_auto([Gaussian(np.array(s.mean), np.array(s.std)) for s in c.manual_starts])
+            self.run_auto(self.manual_starts())
         elif c.method == "nr":
             self.run_auto([n.start for n in self.sequence().nodes], relay=False)
         elif c.method == "one":
