@@ -2,7 +2,8 @@
 
 Runs AUTO, MANUAL, NR, CL and ONE (`fallsafe train relay`'s methods; NR, CL and ONE take
 AUTO's node sequence and sample count) and AUTO again at several alpha, each in its own
-folder under runs/relay-bench/ (reused if complete, resumed if interrupted). Writes
+folder under --runs (runs/relay-bench/; reused if complete and made with the same
+settings, resumed if interrupted). Writes
 benchmarks/results/relay_<task>.json: every method's testing curve (return from the task's
 own start against samples), final return and success rate (a finished run's measured
 again with the current execution), the thresholds' confusion
@@ -23,9 +24,11 @@ import argparse
 import json
 from pathlib import Path
 
+from fallsafe.errors import FallsafeError
+from fallsafe.learn.artifacts import require_same_config
 from fallsafe.methods.relay import RelayConfig, RelayGraph, RelayTraining, StartSpec
 from fallsafe.methods.relay.graph import run_episodes
-from fallsafe.methods.relay.train import make_task
+from fallsafe.methods.relay.train import SETTINGS_BEFORE_ADDED, make_task
 from fallsafe.tasks import (
     CARTPOLE_SWINGUP,
     HOPPER_GETUP,
@@ -45,15 +48,23 @@ TASKS = {
 # its execution free to switch to non-parent nodes; the baselines take MANUAL's sequence.
 MANUAL_ONLY = {"humanoid"}
 SWITCH = {"humanoid": "best"}
-RUNS = Path("runs/relay-bench")
 
 
-def run(config: RelayConfig, name: str) -> dict:
-    out = RUNS / name
+def run(config: RelayConfig, out: Path) -> dict:
+    """The finished run in `out` (refused if made with other settings), else train it
+    (resuming a checkpoint)."""
     if (out / "manifest.json").is_file():
-        return remeasured(json.loads((out / "manifest.json").read_text()), out)
+        path = out / "manifest.json"
+        manifest = json.loads(path.read_text())
+        try:
+            saved = manifest["config"]
+            require_same_config(path, saved, config, before_added=SETTINGS_BEFORE_ADDED)
+        except FallsafeError as err:
+            message = f"{err}: give --runs another folder, or that run's settings"
+            raise SystemExit(message) from None
+        return remeasured(manifest, out)
     resume = (out / "checkpoint.json").is_file()
-    return RelayTraining(config, out, resume=resume, log=lambda s: print(f"[{name}] {s}")).run()
+    return RelayTraining(config, out, resume=resume, log=lambda s: print(f"[{out.name}] {s}")).run()
 
 
 def remeasured(manifest: dict, out: Path) -> dict:
@@ -82,6 +93,13 @@ def main() -> None:
     parser.add_argument("--max-nodes", type=int, default=RelayConfig().max_nodes)
     parser.add_argument("--alphas", type=float, nargs="*", default=[1.0, 10.0, 30.0, 100.0])
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--node-rounds",
+        type=int,
+        default=RelayConfig().node_rounds,
+        help="training rounds per node at most (1: the runs before nodes trained to success)",
+    )
+    parser.add_argument("--runs", type=Path, default=Path("runs/relay-bench"), help="run folders")
     args = parser.parse_args()
     task = TASKS[args.task]
     base = dict(
@@ -90,32 +108,36 @@ def main() -> None:
         max_nodes=args.max_nodes,
         seed=args.seed,
         switch=SWITCH.get(args.task, "parent"),
+        node_rounds=args.node_rounds,
     )
+    runs = args.runs
     tag = f"{args.task}-{args.steps_per_node // 1000}k-s{args.seed}"
     results = {}
     if args.task not in MANUAL_ONLY:
-        results["auto"] = run(RelayConfig(method="auto", **base), f"{tag}-auto")
+        results["auto"] = run(RelayConfig(method="auto", **base), runs / f"{tag}-auto")
     subtasks = make_task(task).unwrapped.subtasks  # MANUAL's, given in the config
     if subtasks:
         starts = [StartSpec(mean=g.mean.tolist(), std=g.std.tolist()) for g in subtasks]
         results["manual"] = run(
-            RelayConfig(method="manual", manual_starts=starts, **base), f"{tag}-manual"
+            RelayConfig(method="manual", manual_starts=starts, **base), runs / f"{tag}-manual"
         )
     reference = "auto" if "auto" in results else "manual"  # the baselines' node sequence
     for method in ("nr", "cl", "one"):
         results[method] = run(
-            RelayConfig(method=method, sequence_from=str(RUNS / f"{tag}-{reference}"), **base),
-            f"{tag}-{method}",
+            RelayConfig(method=method, sequence_from=str(runs / f"{tag}-{reference}"), **base),
+            runs / f"{tag}-{method}",
         )
     alphas = {}
     for alpha in args.alphas if "auto" in results else []:
         manifest = (
             results["auto"]
             if alpha == 30.0
-            else run(RelayConfig(method="auto", alpha=alpha, **base), f"{tag}-auto-alpha{alpha:g}")
+            else run(
+                RelayConfig(method="auto", alpha=alpha, **base), runs / f"{tag}-auto-alpha{alpha:g}"
+            )
         )
         alphas[str(alpha)] = manifest["metrics"]
-    curves = {m: json.loads((RUNS / f"{tag}-{m}" / "curve.json").read_text()) for m in results}
+    curves = {m: json.loads((runs / f"{tag}-{m}" / "curve.json").read_text()) for m in results}
     summary = {
         m: {
             "samples": r["steps"],
@@ -147,6 +169,8 @@ def main() -> None:
             "max_nodes": args.max_nodes,
             "seed": args.seed,
             "alphas": sorted(float(a) for a in alphas),
+            "node_rounds": args.node_rounds,
+            "runs": str(runs),
             "execution": SWITCH.get(args.task, "parent"),
             "baselines_sequence_from": reference,
         },

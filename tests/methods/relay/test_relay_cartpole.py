@@ -6,6 +6,7 @@ import pytest
 
 from fallsafe.errors import FallsafeError
 from fallsafe.methods.relay import RelayConfig, RelayGraph, RelayTraining
+from fallsafe.tasks.relay import Gaussian
 
 TINY = dict(
     steps_per_node=512,
@@ -17,6 +18,7 @@ TINY = dict(
     eval_episodes=1,
     max_nodes=2,
     success_target=1.0,
+    node_rounds=1,
 )
 
 
@@ -82,6 +84,7 @@ def test_baselines_take_the_auto_runs_sequence(tmp_path):
     auto_graph = RelayGraph.load(auto / "graph")
     assert nr["nodes"] == 2
     assert np.allclose(nr_graph.nodes[1].start.mean, auto_graph.nodes[1].start.mean)
+    assert [n.samples for n in nr_graph.nodes] == [n.samples for n in auto_graph.nodes]
 
 
 def test_one_resumes_after_the_quarters_it_finished(tmp_path, monkeypatch):
@@ -146,3 +149,33 @@ def test_humanoid_manual_graph_walks_in_plane_then_returns_to_it(tmp_path):
     assert np.allclose(root.start.mean, task.in_plane_start.mean)
     assert np.allclose(child.start.mean, task.task_start.mean) and child.parent == 0
     assert manifest["config"]["switch"] == "best" and manifest["nodes"] == 2
+
+
+@pytest.mark.parametrize(
+    ("rates", "rounds", "trained"), [([0.0, 0.5, 0.9], 4, 3), ([0.0, 0.0, 0.0], 2, 2)]
+)
+def test_a_node_trains_until_it_solves_its_start(tmp_path, monkeypatch, rates, rounds, trained):
+    """A node trains steps_per_node at a time until node_success of its checks succeed,
+    at most node_rounds times (no check after the last)."""
+    checks = iter(rates)
+    monkeypatch.setattr(RelayTraining, "node_success_rate", lambda *_: next(checks))
+    config = RelayConfig(**dict(TINY, max_nodes=1, node_rounds=rounds, node_success=0.8))
+    RelayTraining(config, tmp_path / "r", log=lambda _: None).run()
+    (root,) = RelayGraph.load(tmp_path / "r" / "graph").nodes
+    assert root.samples == trained * 512
+    assert len(list(checks)) == len(rates) - min(trained, rounds - 1)
+
+
+def test_node_success_counts_handovers_and_its_steps(tmp_path):
+    """A child's check succeeds where its episodes end in the parent's good zone; the
+    checks' steps count in the run's samples."""
+    training = RelayTraining(RelayConfig(**dict(TINY, max_nodes=1)), tmp_path / "c")
+    training.run()
+    root = training.graph.nodes[0]
+    before = training.samples
+    training.node_success_rate(root.model, root.start, None, True)
+    assert training.samples > before
+    # Started inside the root's own good zone, a child hands over at its first step.
+    inside = Gaussian(root.start.mean, np.zeros_like(root.start.std))
+    assert root.in_good_zone(training.probe.project(root.start.mean))
+    assert training.node_success_rate(root.model, inside, 0, True) == 1.0

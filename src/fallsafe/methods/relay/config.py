@@ -24,6 +24,19 @@ class RelayConfig(BaseModel):
     task: str = CARTPOLE_SWINGUP
     method: Literal["auto", "manual", "nr", "cl", "one"] = "auto"
     steps_per_node: int = Field(150_000, ge=256, description="PPO steps per node")
+    # The cart-pole's root from its easy start succeeds 0% after 150k steps, 95% after 300k
+    # and 100% after 450k: a node trains until it solves its own start, within a cap.
+    node_rounds: int = Field(
+        4, ge=1, description="a node trains steps_per_node at a time, at most this many times"
+    )
+    node_success: float = Field(
+        0.8,
+        gt=0,
+        le=1,
+        description="stop training a node once this share of episodes from its start succeed "
+        "(the root: the task's success; a child: reaching its parent's good zone)",
+    )
+    node_check_episodes: int = Field(10, ge=1, description="episodes of that check")
     max_nodes: int = Field(10, ge=1, le=20)
     chains: int = Field(1, ge=1, le=2, description="auto: chains from either side of the goal")
     alpha: float = Field(30.0, ge=0, description="weight of the parent's value at handover")

@@ -187,17 +187,24 @@ class RelayController:
 
 
 def run_episodes(env, act, episodes: int, seed: int, reset=None) -> dict[str, float]:
-    """Mean return and success rate of `act(obs)` over `episodes` from env's start."""
-    returns, successes = [], []
+    """Mean return and success rate of `act(obs)` over `episodes` from env's start, and the
+    steps taken. An episode succeeds when the task says so or, under the relay objective,
+    when it ends handed over to the parent."""
+    returns, successes, steps = [], [], 0
     for e in range(episodes):
         obs, _ = env.reset(seed=seed + e)
         if reset is not None:
             reset()
-        done, total = False, 0.0
+        done, total, info = False, 0.0, {}
         while not done:
-            obs, reward, terminated, truncated, _ = env.step(act(obs))
+            obs, reward, terminated, truncated, info = env.step(act(obs))
             total += reward
+            steps += 1
             done = terminated or truncated
         returns.append(total)
-        successes.append(env.unwrapped.success())
-    return {"mean_return": float(np.mean(returns)), "success_rate": float(np.mean(successes))}
+        successes.append(info.get("handed_over", False) or env.unwrapped.success())
+    return {
+        "mean_return": float(np.mean(returns)),
+        "success_rate": float(np.mean(successes)),
+        "steps": steps,
+    }

@@ -4,11 +4,13 @@
   the next node's mean through the value net (`discovery`); train the next policy on the
   relay objective; until the graph succeeds from the task's own start (or `max_nodes`).
   With two chains, the second starts on the other side of the goal and merges into the
-  first where a discovered mean comes near one of the first chain's nodes.
+  first where a discovered mean comes near one of the first chain's nodes. Each node
+  trains until it solves its own start (`train_node`), within `node_rounds`.
 - manual: the same, through node starts the user gives (no discovery; by default the
   task's own subtasks).
-- nr: the nodes of an auto graph (`sequence_from`), each policy trained on the task's
-  own reward from its node's start, without the relay reward or the value termination.
+- nr: the nodes of an auto graph (`sequence_from`), each policy trained as many steps as
+  that node on the task's own reward from its start, without the relay reward or the
+  value termination.
 - cl: one policy trained through the auto graph's starts in order, warm-started at each.
 - one: one policy on the task's own start with the auto graph's samples and as many
   neurons per layer as all its policies together.
@@ -16,8 +18,8 @@
 Every method writes `graph.json` and `node_K.zip` (a one-node graph for cl and one),
 `curve.json` (return and success from the task's own start against samples used) and
 `manifest.json`. A run checkpoints after every node (the graph so far; cl and one after
-every quarter of a stage) and resumes from there; samples count training steps and the
-threshold rollouts.
+every quarter of a stage) and resumes from there; samples count training steps, the
+threshold rollouts and the nodes' success checks.
 """
 
 from __future__ import annotations
@@ -44,6 +46,10 @@ from fallsafe.methods.relay.objective import RelayObjective
 from fallsafe.methods.relay.threshold import THRESHOLD_DRAW, fit_threshold, label_states
 from fallsafe.methods.relay.values import value_of_observations, values
 from fallsafe.tasks.relay import Gaussian, RelayStartMixin
+
+# How runs behaved before these settings existed: the Gini tree, no widening, one round
+# of training per node.
+SETTINGS_BEFORE_ADDED = {"threshold_rule": "gini", "threshold_widening": 1.0, "node_rounds": 1}
 
 
 def make_task(task: str, start: Gaussian | None = None) -> gym.Env:
@@ -88,9 +94,9 @@ class RelayTraining:
                 saved = json.loads(state.read_text())
             except json.JSONDecodeError as err:
                 raise FallsafeError(f"checkpoint '{state}' is corrupt ({err})") from None
-            # Runs before these settings existed used the Gini tree and no widening.
-            legacy = {"threshold_rule": "gini", "threshold_widening": 1.0}
-            require_same_config(state, saved.get("config"), config, before_added=legacy)
+            require_same_config(
+                state, saved.get("config"), config, before_added=SETTINGS_BEFORE_ADDED
+            )
             self.graph = RelayGraph.load(self.out / "graph")
             self.curve, self.samples = saved["curve"], saved["samples"]
             self.wall_before = saved["wall_time_s"]
@@ -149,18 +155,43 @@ class RelayTraining:
         model: PPO | None = None,
         steps: int | None = None,
     ) -> RelayNode:
-        env = self.node_env(start, parent, relay, self.config.seed + 101 * len(self.graph.nodes))
+        """A node's policy: `steps` PPO steps if given, else steps_per_node at a time until
+        node_success of node_check_episodes from `start` succeed (a child: reach the
+        parent's good zone), at most node_rounds times; the checks' steps count."""
+        c = self.config
+        env = self.node_env(start, parent, relay, c.seed + 101 * len(self.graph.nodes))
         if model is None:
             model = self.new_model(env)
         else:
             model.set_env(env)
-        steps = steps or self.config.steps_per_node
-        model.learn(steps, reset_num_timesteps=False)
-        self.samples += steps
+        trained = 0
+        for round_ in range(1 if steps else c.node_rounds):
+            model.learn(steps or c.steps_per_node, reset_num_timesteps=False)
+            trained += steps or c.steps_per_node
+            if steps or round_ + 1 == c.node_rounds:
+                break
+            rate = self.node_success_rate(model, start, parent, relay)
+            self.log(f"node {len(self.graph.nodes)}: {trained} steps, {rate:.0%} from its start")
+            if rate >= c.node_success:
+                break
+        self.samples += trained
         # The zone's scale comes with the threshold (compute_threshold).
         return RelayNode(
-            start, parent, model, samples=steps, chain=chain, zone_radius=self.config.zone_radius
+            start, parent, model, samples=trained, chain=chain, zone_radius=c.zone_radius
         )
+
+    def node_success_rate(
+        self, model: PPO, start: Gaussian, parent: int | None, relay: bool
+    ) -> float:
+        """The share of node_check_episodes from `start` that `model` solves."""
+        c = self.config
+        env = make_task(c.task, start)
+        if parent is not None:
+            env = RelayObjective(env, self.graph.nodes[parent], c.alpha, relay)
+        act = lambda obs: model.predict(obs, deterministic=True)[0]  # noqa: E731
+        result = run_episodes(env, act, c.node_check_episodes, int(self.rng.integers(2**31)))
+        self.samples += result["steps"]
+        return result["success_rate"]
 
     def compute_threshold(self, node: RelayNode, relay: bool) -> None:
         """ComputeThreshold (module threshold), with V refit by regression if asked.
@@ -271,8 +302,14 @@ class RelayTraining:
         return result
 
     # --- methods ------------------------------------------------------------------------
-    def run_auto(self, starts: list[Gaussian] | None = None, relay: bool = True) -> None:
-        """AUTO (starts None), MANUAL (given starts) or NR (an auto graph's starts)."""
+    def run_auto(
+        self,
+        starts: list[Gaussian] | None = None,
+        relay: bool = True,
+        steps: list[int] | None = None,
+    ) -> None:
+        """AUTO (starts None), MANUAL (given starts) or NR (an auto graph's starts and each
+        node's training steps)."""
         c = self.config
         task = self.probe
         target = task.task_start.mean
@@ -297,7 +334,7 @@ class RelayTraining:
                     start = self.discover(parent, target, scale)
                     if start is None:  # merged into another chain's node
                         break
-                node = self.train_node(start, parent, relay, chain)
+                node = self.train_node(start, parent, relay, chain, steps=steps and steps[k])
                 result = self.add(node, relay)
                 parent, k = len(self.graph.nodes) - 1, k + 1
                 at_task_start = np.allclose(start.mean, target) and np.allclose(
@@ -425,7 +462,8 @@ class RelayTraining:
         elif c.method == "manual":
             self.run_auto(self.manual_starts())
         elif c.method == "nr":
-            self.run_auto([n.start for n in self.sequence().nodes], relay=False)
+            nodes = self.sequence().nodes
+            self.run_auto([n.start for n in nodes], False, [n.samples for n in nodes])
         elif c.method == "one":
             self.run_one()
         else:
