@@ -41,6 +41,9 @@ def test_relay_rejects_bad_settings(fails, tmp_path):
         ],
         "graph.json",
     )
+    fails(["train", "relay", "--switch", "any", "--out", str(tmp_path / "d")], "switch")
+    fails(["train", "relay", "--node-rounds", "0", "--out", str(tmp_path / "e")], "node_rounds")
+    assert not any((tmp_path / f).exists() for f in "de")
 
 
 def test_evaluate_gait_rejects_bad_input(fails, tmp_path):

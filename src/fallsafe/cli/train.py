@@ -186,11 +186,17 @@ def relay(
     config: Path = typer.Option(None, "--config", help="YAML file of settings"),
     task: str = typer.Option(None, help="relay task id [fallsafe/CartpoleSwingUp-v0]"),
     method: str = typer.Option(None, help="auto, manual, nr, cl or one [auto]"),
-    steps_per_node: int = typer.Option(None, help="PPO steps per node [150000]"),
+    steps_per_node: int = typer.Option(None, help="PPO steps per training round [150000]"),
+    node_rounds: int = typer.Option(
+        None, help="rounds per node at most, until it solves its start [4]"
+    ),
     max_nodes: int = typer.Option(None, help="nodes at most [10]"),
     chains: int = typer.Option(None, help="auto: 1 or 2 chains [1]"),
     alpha: float = typer.Option(None, help="weight of the parent's value at handover [30]"),
     sequence_from: str = typer.Option(None, help="nr, cl, one: the auto run's folder"),
+    switch: str = typer.Option(
+        None, help="execution: 'parent' hands over to the parent, 'best' to any node [parent]"
+    ),
     seed: int = typer.Option(None, help="seed [0]"),
     out: Path = typer.Option(None, help="run folder [runs/relay/TASK-METHOD-sSEED]"),
     resume: bool = typer.Option(False, help="continue from the run folder's checkpoint"),
@@ -202,6 +208,8 @@ def relay(
     every node.
 
     Example: fallsafe train relay --task fallsafe/CartpoleSwingUp-v0 --method auto
+             fallsafe train relay --task fallsafe/HumanoidOffPlane-v0 --method manual
+                 --switch best
     """
     from fallsafe.methods.relay import RelayConfig, RelayTraining
 
@@ -209,10 +217,12 @@ def relay(
         "task": task,
         "method": method,
         "steps_per_node": steps_per_node,
+        "node_rounds": node_rounds,
         "max_nodes": max_nodes,
         "chains": chains,
         "alpha": alpha,
         "sequence_from": sequence_from,
+        "switch": switch,
         "seed": seed,
     }
     cfg = _config(RelayConfig, config, overrides)
