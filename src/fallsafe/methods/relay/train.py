@@ -152,28 +152,30 @@ class RelayTraining:
         parent: int | None,
         relay: bool,
         chain: int,
-        model: PPO | None = None,
         steps: int | None = None,
     ) -> RelayNode:
-        """A node's policy: `steps` PPO steps if given, else steps_per_node at a time until
-        node_success of node_check_episodes from `start` succeed (a child: reach the
-        parent's good zone), at most node_rounds times; the checks' steps count."""
+        """A node's policy: `steps` PPO steps if given (NR: as many as AUTO's node), else
+        steps_per_node at a time until node_success of node_check_episodes from `start`
+        succeed (a child: reach the parent's good zone), at most node_rounds times."""
         c = self.config
-        env = self.node_env(start, parent, relay, c.seed + 101 * len(self.graph.nodes))
-        if model is None:
-            model = self.new_model(env)
+        model = self.new_model(
+            self.node_env(start, parent, relay, c.seed + 101 * len(self.graph.nodes))
+        )
+        if steps:
+            model.learn(steps, reset_num_timesteps=False)
+            trained = steps
         else:
-            model.set_env(env)
-        trained = 0
-        for round_ in range(1 if steps else c.node_rounds):
-            model.learn(steps or c.steps_per_node, reset_num_timesteps=False)
-            trained += steps or c.steps_per_node
-            if steps or round_ + 1 == c.node_rounds:
-                break
-            rate = self.node_success_rate(model, start, parent, relay)
-            self.log(f"node {len(self.graph.nodes)}: {trained} steps, {rate:.0%} from its start")
-            if rate >= c.node_success:
-                break
+            for round_ in range(1, c.node_rounds + 1):
+                model.learn(c.steps_per_node, reset_num_timesteps=False)
+                trained = round_ * c.steps_per_node
+                if round_ == c.node_rounds:
+                    break
+                rate = self.node_success_rate(model, start, parent, relay)
+                self.log(
+                    f"node {len(self.graph.nodes)}: {trained} steps, {rate:.0%} from its start"
+                )
+                if rate >= c.node_success:
+                    break
         self.samples += trained
         # The zone's scale comes with the threshold (compute_threshold).
         return RelayNode(
