@@ -7,15 +7,17 @@ from fallsafe.policies import shipped
 from fallsafe.tasks import CARTPOLE_SWINGUP, HOPPER_GETUP
 
 
-def test_shipped_cartpole_graph_swings_the_pole_up_from_hanging():
-    """The shipped AUTO graph loads, hands over along its chain, and earns far more from the
-    hanging start than doing nothing (which earns almost nothing)."""
+def test_shipped_cartpole_graph_swings_up_and_balances_from_hanging():
+    """The shipped AUTO graph loads, hands over along its chain down to the root, and
+    solves the task from the hanging start (upright over the rail's middle for the last
+    1 s), where doing nothing earns almost nothing."""
     graph = RelayGraph.load(shipped("relay/cartpole-auto"))
     assert graph.task == CARTPOLE_SWINGUP and len(graph.nodes) >= 2
     env = gym.make(CARTPOLE_SWINGUP)
     controller = graph.controller()
-    relayed = run_episodes(env, controller.act, 1, seed=10_000, reset=controller.reset)
-    assert controller.handovers  # it relayed
+    relayed = run_episodes(env, controller.act, 2, seed=10_000, reset=controller.reset)
+    assert controller.handovers and controller.current == 0  # relayed to the root
+    assert relayed["success_rate"] == 1.0
     still = run_episodes(env, lambda obs: np.zeros(env.action_space.shape), 1, seed=10_000)
     assert relayed["mean_return"] > 100.0 > 10 * max(still["mean_return"], 1.0)
 
