@@ -3,6 +3,7 @@ import numpy as np
 
 from fallsafe.methods.relay import RelayGraph
 from fallsafe.methods.relay.graph import run_episodes
+from fallsafe.methods.relay.train import make_task
 from fallsafe.policies import shipped
 from fallsafe.tasks import CARTPOLE_SWINGUP, HOPPER_GETUP
 
@@ -20,6 +21,19 @@ def test_shipped_cartpole_graph_swings_up_and_balances_from_hanging():
     assert relayed["success_rate"] == 1.0
     still = run_episodes(env, lambda obs: np.zeros(env.action_space.shape), 1, seed=10_000)
     assert relayed["mean_return"] > 100.0 > 10 * max(still["mean_return"], 1.0)
+
+
+def test_two_nodes_of_the_shipped_graph_succeed_from_more_starts_than_the_root_alone():
+    """The shipped cart-pole graph's root and first child, as a two-node graph, solve more
+    of the 20 starts drawn from the child's distribution (the pole up to 40 deg off and
+    moving) than the root's policy alone (measured: 15 against 11)."""
+    graph = RelayGraph.load(shipped("relay/cartpole-auto"))
+    root, child = graph.nodes[:2]
+    env = make_task(graph.task, child.start)
+    alone = run_episodes(env, lambda obs: root.model.predict(obs, deterministic=True)[0], 20, 0)
+    controller = RelayGraph(graph.task, [root, child]).controller()
+    relayed = run_episodes(env, controller.act, 20, 0, reset=controller.reset)
+    assert relayed["success_rate"] > alone["success_rate"] + 0.1
 
 
 def test_shipped_hopper_graph_earns_more_from_lying_than_doing_nothing():
