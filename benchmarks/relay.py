@@ -153,9 +153,10 @@ def main() -> None:
     claims = {}
     for method in ("auto", "manual"):
         if method in summary:
-            claims[f"{method}_above_baselines"] = all(
-                summary[method]["mean_return"] > summary[m]["mean_return"] for m in baselines
-            )
+            for measure, name in (("mean_return", "above"), ("success_rate", "succeeds_more_than")):
+                claims[f"{method}_{name}_baselines"] = all(
+                    summary[method][measure] > summary[m][measure] for m in baselines
+                )
     if "auto" in summary:
         claims["auto_above_nr"] = summary["auto"]["mean_return"] > summary["nr"]["mean_return"]
         if "manual" in summary:
