@@ -246,7 +246,7 @@ class _GymnasiumRelay(RelayStartMixin):
 
     def observe_states(self, states: torch.Tensor) -> torch.Tensor:
         # gymnasium's hopper and walker clip the velocities they observe to +/-10.
-        nq = self._nq - 1
+        nq = self._nq - self.unobserved_qpos
         return torch.cat([states[..., :nq], torch.clamp(states[..., nq:], -10.0, 10.0)], -1)
 
     def reset_model(self):
