@@ -11,9 +11,11 @@ HOPPER = "fallsafe/Hopper-v0"
 WALKER2D = "fallsafe/Walker2d-v0"
 HUMAN_WALK = "fallsafe/HumanWalk-v0"
 CARTPOLE_SWINGUP = "fallsafe/CartpoleSwingUp-v0"
-HOPPER_GETUP = "fallsafe/HopperGetUp-v0"
+HOPPER_GETUP = "fallsafe/HopperGetUp-v1"
+HOPPER_GETUP_V0 = "fallsafe/HopperGetUp-v0"  # forward reward lying down too
 WALKER_PUSHED = "fallsafe/WalkerPushed-v0"
-WALKER_GETUP = "fallsafe/WalkerGetUp-v0"
+WALKER_GETUP = "fallsafe/WalkerGetUp-v1"
+WALKER_GETUP_V0 = "fallsafe/WalkerGetUp-v0"
 HUMANOID_OFF_PLANE = "fallsafe/HumanoidOffPlane-v0"
 
 if COMAN_STAND not in registry:
@@ -31,15 +33,24 @@ if HUMAN_WALK not in registry:
     register(HUMAN_WALK, entry_point="fallsafe.tasks.human_walk:HumanWalk")
 
 # Relay networks' tasks (thesis 3.3): the episode lengths of their gymnasium originals.
-for _id, _entry, _steps in (
-    (CARTPOLE_SWINGUP, "CartpoleSwingUp", None),
-    (HOPPER_GETUP, "HopperGetUp", 1000),
-    (WALKER_PUSHED, "WalkerPushed", 1000),
-    (WALKER_GETUP, "WalkerGetUp", 1000),
-    (HUMANOID_OFF_PLANE, "HumanoidOffPlane", 1000),
+# The get-up tasks' v1 pay forward motion only while healthy; v0 keeps the graphs trained
+# on it reproducible.
+for _id, _entry, _steps, _kwargs in (
+    (CARTPOLE_SWINGUP, "CartpoleSwingUp", None, {}),
+    (HOPPER_GETUP, "HopperGetUp", 1000, {"forward_only_when_healthy": True}),
+    (HOPPER_GETUP_V0, "HopperGetUp", 1000, {}),
+    (WALKER_PUSHED, "WalkerPushed", 1000, {}),
+    (WALKER_GETUP, "WalkerGetUp", 1000, {"forward_only_when_healthy": True}),
+    (WALKER_GETUP_V0, "WalkerGetUp", 1000, {}),
+    (HUMANOID_OFF_PLANE, "HumanoidOffPlane", 1000, {}),
 ):
     if _id not in registry:
-        register(_id, entry_point=f"fallsafe.tasks.relay:{_entry}", max_episode_steps=_steps)
+        register(
+            _id,
+            entry_point=f"fallsafe.tasks.relay:{_entry}",
+            max_episode_steps=_steps,
+            kwargs=_kwargs,
+        )
 
 # Chapter 5's transfer tasks: gymnasium's own episode lengths (their v5 ids use 1000 steps).
 for _id, _entry in (
@@ -53,8 +64,10 @@ for _id, _entry in (
 __all__ = [
     "CARTPOLE_SWINGUP",
     "HOPPER_GETUP",
+    "HOPPER_GETUP_V0",
     "HUMANOID_OFF_PLANE",
     "WALKER_GETUP",
+    "WALKER_GETUP_V0",
     "WALKER_PUSHED",
     "CARTPOLE",
     "COMAN_BALANCE",

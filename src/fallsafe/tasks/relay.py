@@ -14,11 +14,14 @@ the goal's side to the task's start), where a task has them.
 - fallsafe/CartpoleSwingUp-v0: starts with the pole hanging, the cart at rest; relay
   state its observation (x, cos theta, sin theta, xdot, thetadot); success: upright
   (abs(theta) < 0.2) near the rail's middle (abs(x) < 1) over the last 1 s.
-- fallsafe/HopperGetUp-v0: starts lying on its back at rest; relay state gymnasium's
-  observation (11); success: healthy over the last 2 s and 1 m travelled.
+- fallsafe/HopperGetUp-v1: starts lying on its back at rest; relay state gymnasium's
+  observation (11); success: healthy over the last 2 s and 1 m travelled; moving forward
+  earns only while healthy (v0, kept for the graphs trained on it, pays it lying down
+  too, and its policies learn to crawl).
 - fallsafe/WalkerPushed-v0: starts standing but moving back at 2 m/s; relay state the
   observation (17); success: not fallen after 1000 steps, ahead of where it started.
-- fallsafe/WalkerGetUp-v0: starts lying on its back at rest; success as the hopper's.
+- fallsafe/WalkerGetUp-v1: starts lying on its back at rest; success and reward as the
+  hopper's (v0 as the hopper's v0).
 - fallsafe/HumanoidOffPlane-v0: starts standing but knocked out of the sagittal plane
   (turned, leaning sideways, drifting sideways); relay state the observation (45: qpos
   without x and y, qvel); success as the hopper's. The thesis's MANUAL subtasks for it:
@@ -197,6 +200,7 @@ class _GymnasiumRelay(RelayStartMixin):
 
     success_seconds = 2.0
     unobserved_qpos = 1  # leading qpos entries left out of the state: x (y too in 3D)
+    forward_only_when_healthy = False  # get-up tasks from v1 (see `step`)
 
     def _setup_relay(self, task_mean: np.ndarray, task_std: float, easy_std: float) -> None:
         nq, u = self.model.nq, self.unobserved_qpos
@@ -257,7 +261,13 @@ class _GymnasiumRelay(RelayStartMixin):
 
     def step(self, action):
         obs, reward, terminated, truncated, info = super().step(action)
-        self._healthy_steps = self._healthy_steps + 1 if self.is_healthy else 0
+        healthy = self.is_healthy
+        self._healthy_steps = self._healthy_steps + 1 if healthy else 0
+        if self.forward_only_when_healthy and not healthy:
+            # Else a get-up policy crawls: a hopper root trained 600k steps from standing
+            # (HopperGetUp-v0) fell forward and slid 12 m, healthy 6% of the time.
+            reward -= info["reward_forward"]
+            info["reward_forward"] = 0.0
         return obs, reward, terminated, truncated, info
 
     def success(self) -> bool:
@@ -274,10 +284,17 @@ def _lying(init_qpos: np.ndarray, nv: int) -> np.ndarray:
 
 
 class HopperGetUp(_GymnasiumRelay, HopperEnv):
-    """Hopper-v5 lying on its back at rest: get up and hop forward."""
+    """Hopper-v5 lying on its back at rest: get up and hop forward. With
+    `forward_only_when_healthy` (v1) moving forward earns only while healthy."""
 
-    def __init__(self, start: Gaussian | None = None, **kwargs: Any):
+    def __init__(
+        self,
+        start: Gaussian | None = None,
+        forward_only_when_healthy: bool = False,
+        **kwargs: Any,
+    ):
         HopperEnv.__init__(self, terminate_when_unhealthy=False, **kwargs)
+        self.forward_only_when_healthy = forward_only_when_healthy
         self._setup_relay(_lying(self.init_qpos, self.model.nv), 0.02, 0.005)
         # MANUAL: at rest with the torso tipped back ever further, then lying on its back
         # (each start is lifted clear of the floor when drawn).
@@ -293,10 +310,17 @@ class HopperGetUp(_GymnasiumRelay, HopperEnv):
 
 
 class WalkerGetUp(_GymnasiumRelay, Walker2dEnv):
-    """Walker2d-v5 lying on its back at rest: get up and walk forward."""
+    """Walker2d-v5 lying on its back at rest: get up and walk forward. With
+    `forward_only_when_healthy` (v1) moving forward earns only while healthy."""
 
-    def __init__(self, start: Gaussian | None = None, **kwargs: Any):
+    def __init__(
+        self,
+        start: Gaussian | None = None,
+        forward_only_when_healthy: bool = False,
+        **kwargs: Any,
+    ):
         Walker2dEnv.__init__(self, terminate_when_unhealthy=False, **kwargs)
+        self.forward_only_when_healthy = forward_only_when_healthy
         self._setup_relay(_lying(self.init_qpos, self.model.nv), 0.02, 0.005)
         if start is not None:
             self.start = start

@@ -5,7 +5,7 @@ from fallsafe.methods.relay import RelayGraph
 from fallsafe.methods.relay.graph import run_episodes
 from fallsafe.methods.relay.train import make_task
 from fallsafe.policies import shipped
-from fallsafe.tasks import CARTPOLE_SWINGUP, HOPPER_GETUP
+from fallsafe.tasks import CARTPOLE_SWINGUP, HOPPER_GETUP_V0
 
 
 def test_shipped_cartpole_graph_swings_up_and_balances_from_hanging():
@@ -42,8 +42,8 @@ def test_shipped_hopper_graph_earns_more_from_lying_than_doing_nothing():
     manifest records 0% success: it does not hop 1 m). Picking by the largest margin there
     chose a node that earns 338 on this episode."""
     graph = RelayGraph.load(shipped("relay/hopper-auto"))
-    assert graph.task == HOPPER_GETUP and len(graph.nodes) == 10
-    env = gym.make(HOPPER_GETUP)
+    assert graph.task == HOPPER_GETUP_V0 and len(graph.nodes) == 10
+    env = gym.make(HOPPER_GETUP_V0)
     controller = graph.controller()
     relayed = run_episodes(env, controller.act, 1, seed=10_000, reset=controller.reset)
     still = run_episodes(env, lambda obs: np.zeros(env.action_space.shape), 1, seed=10_000)
