@@ -74,7 +74,8 @@ def test_humanoid_starts_out_of_the_sagittal_plane_and_its_first_subtask_in_it()
 )
 def test_get_up_pays_forward_motion_only_while_healthy(task, v0):
     """v1 of a get-up task pays nothing for sliding forward while lying (v0 did, and its
-    policies crawled); standing, both pay the same."""
+    policies crawled); standing, both pay the same. A fall after getting up ends v1's
+    episode, not one that starts lying down."""
     for lying in (True, False):
         rewards, forwards = [], []
         for task_id in (task, v0):
@@ -92,3 +93,16 @@ def test_get_up_pays_forward_motion_only_while_healthy(task, v0):
             assert rewards[0] == pytest.approx(rewards[1] - forwards[1])
         else:
             assert rewards[0] == pytest.approx(rewards[1]) and forwards[0] > 0.1
+
+    for task_id, ends in ((task, True), (v0, False)):
+        env = gym.make(task_id)
+        env.unwrapped.start = Gaussian(env.unwrapped.standing(), np.zeros(len(state)))
+        env.reset(seed=0)
+        terminated, steps = False, 0
+        while not terminated and steps < 300:  # unpowered, it topples within 300 steps
+            _, _, terminated, _, _ = env.step(np.zeros(env.action_space.shape))
+            steps += 1
+        assert terminated == ends and not env.unwrapped.is_healthy
+    env = gym.make(task)  # lying: unhealthy from the start, not ended
+    env.reset(seed=0)
+    assert not env.step(np.zeros(env.action_space.shape))[2]

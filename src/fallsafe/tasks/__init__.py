@@ -33,14 +33,14 @@ if HUMAN_WALK not in registry:
     register(HUMAN_WALK, entry_point="fallsafe.tasks.human_walk:HumanWalk")
 
 # Relay networks' tasks (thesis 3.3): the episode lengths of their gymnasium originals.
-# The get-up tasks' v1 pay forward motion only while healthy; v0 keeps the graphs trained
-# on it reproducible.
+# The get-up tasks' v1 pay forward motion only while healthy and end the episode at a fall
+# after getting up; v0 keeps the graphs trained on it reproducible.
 for _id, _entry, _steps, _kwargs in (
     (CARTPOLE_SWINGUP, "CartpoleSwingUp", None, {}),
-    (HOPPER_GETUP, "HopperGetUp", 1000, {"forward_only_when_healthy": True}),
+    (HOPPER_GETUP, "HopperGetUp", 1000, {"strict_get_up": True}),
     (HOPPER_GETUP_V0, "HopperGetUp", 1000, {}),
     (WALKER_PUSHED, "WalkerPushed", 1000, {}),
-    (WALKER_GETUP, "WalkerGetUp", 1000, {"forward_only_when_healthy": True}),
+    (WALKER_GETUP, "WalkerGetUp", 1000, {"strict_get_up": True}),
     (WALKER_GETUP_V0, "WalkerGetUp", 1000, {}),
     (HUMANOID_OFF_PLANE, "HumanoidOffPlane", 1000, {}),
 ):

@@ -16,8 +16,8 @@ the goal's side to the task's start), where a task has them.
   (abs(theta) < 0.2) near the rail's middle (abs(x) < 1) over the last 1 s.
 - fallsafe/HopperGetUp-v1: starts lying on its back at rest; relay state gymnasium's
   observation (11); success: healthy over the last 2 s and 1 m travelled; moving forward
-  earns only while healthy (v0, kept for the graphs trained on it, pays it lying down
-  too, and its policies learn to crawl).
+  earns only while healthy and a fall after getting up ends the episode (v0, kept for the
+  graphs trained on it, pays forward motion lying down too, and its policies crawl).
 - fallsafe/WalkerPushed-v0: starts standing but moving back at 2 m/s; relay state the
   observation (17); success: not fallen after 1000 steps, ahead of where it started.
 - fallsafe/WalkerGetUp-v1: starts lying on its back at rest; success and reward as the
@@ -200,7 +200,7 @@ class _GymnasiumRelay(RelayStartMixin):
 
     success_seconds = 2.0
     unobserved_qpos = 1  # leading qpos entries left out of the state: x (y too in 3D)
-    forward_only_when_healthy = False  # get-up tasks from v1 (see `step`)
+    strict_get_up = False  # the get-up tasks' v1 (see `step`)
 
     def _setup_relay(self, task_mean: np.ndarray, task_std: float, easy_std: float) -> None:
         nq, u = self.model.nq, self.unobserved_qpos
@@ -214,6 +214,7 @@ class _GymnasiumRelay(RelayStartMixin):
         self.easy_starts = (Gaussian(self.standing(), np.full(len(low), easy_std)),)
         self.start = self.task_start
         self._healthy_steps = 0
+        self._was_healthy = False
         self._start_x = 0.0
 
     def standing(self) -> np.ndarray:
@@ -256,6 +257,7 @@ class _GymnasiumRelay(RelayStartMixin):
     def reset_model(self):
         self._state_to_sim(self.draw_start(self.np_random))
         self._healthy_steps = 0
+        self._was_healthy = False
         self._start_x = float(self.data.qpos[0])
         return self._get_obs()
 
@@ -263,11 +265,15 @@ class _GymnasiumRelay(RelayStartMixin):
         obs, reward, terminated, truncated, info = super().step(action)
         healthy = self.is_healthy
         self._healthy_steps = self._healthy_steps + 1 if healthy else 0
-        if self.forward_only_when_healthy and not healthy:
-            # Else a get-up policy crawls: a hopper root trained 600k steps from standing
-            # (HopperGetUp-v0) fell forward and slid 12 m, healthy 6% of the time.
+        if self.strict_get_up and not healthy:
+            # Moving forward earns only while healthy: on v0 a hopper root trained 600k
+            # steps from standing fell forward and slid 12 m, healthy 6% of the time. And a
+            # fall after getting up ends the episode: without it (forward pay fixed) the
+            # root fell within 140 steps and spent the rest of each episode lying down.
             reward -= info["reward_forward"]
             info["reward_forward"] = 0.0
+            terminated = terminated or self._was_healthy
+        self._was_healthy = self._was_healthy or healthy
         return obs, reward, terminated, truncated, info
 
     def success(self) -> bool:
@@ -285,16 +291,17 @@ def _lying(init_qpos: np.ndarray, nv: int) -> np.ndarray:
 
 class HopperGetUp(_GymnasiumRelay, HopperEnv):
     """Hopper-v5 lying on its back at rest: get up and hop forward. With
-    `forward_only_when_healthy` (v1) moving forward earns only while healthy."""
+    `strict_get_up` (v1) moving forward earns only while healthy and a fall after getting
+    up ends the episode."""
 
     def __init__(
         self,
         start: Gaussian | None = None,
-        forward_only_when_healthy: bool = False,
+        strict_get_up: bool = False,
         **kwargs: Any,
     ):
         HopperEnv.__init__(self, terminate_when_unhealthy=False, **kwargs)
-        self.forward_only_when_healthy = forward_only_when_healthy
+        self.strict_get_up = strict_get_up
         self._setup_relay(_lying(self.init_qpos, self.model.nv), 0.02, 0.005)
         # MANUAL: at rest with the torso tipped back ever further, then lying on its back
         # (each start is lifted clear of the floor when drawn).
@@ -311,16 +318,17 @@ class HopperGetUp(_GymnasiumRelay, HopperEnv):
 
 class WalkerGetUp(_GymnasiumRelay, Walker2dEnv):
     """Walker2d-v5 lying on its back at rest: get up and walk forward. With
-    `forward_only_when_healthy` (v1) moving forward earns only while healthy."""
+    `strict_get_up` (v1) moving forward earns only while healthy and a fall after getting
+    up ends the episode."""
 
     def __init__(
         self,
         start: Gaussian | None = None,
-        forward_only_when_healthy: bool = False,
+        strict_get_up: bool = False,
         **kwargs: Any,
     ):
         Walker2dEnv.__init__(self, terminate_when_unhealthy=False, **kwargs)
-        self.forward_only_when_healthy = forward_only_when_healthy
+        self.strict_get_up = strict_get_up
         self._setup_relay(_lying(self.init_qpos, self.model.nv), 0.02, 0.005)
         if start is not None:
             self.start = start
