@@ -202,7 +202,13 @@ class _GymnasiumRelay(RelayStartMixin):
     unobserved_qpos = 1  # leading qpos entries left out of the state: x (y too in 3D)
     strict_get_up = False  # the get-up tasks' v1 (see `step`)
 
-    def _setup_relay(self, task_mean: np.ndarray, task_std: float, easy_std: float) -> None:
+    def _setup_relay(
+        self,
+        task_mean: np.ndarray,
+        task_std: float,
+        easy_std: float,
+        start: Gaussian | None = None,
+    ) -> None:
         nq, u = self.model.nq, self.unobserved_qpos
         self._nq = nq
         low = np.concatenate(
@@ -212,10 +218,15 @@ class _GymnasiumRelay(RelayStartMixin):
         self.state_high[0] = 2.0
         self.task_start = Gaussian(self.project(task_mean), np.full(len(task_mean), task_std))
         self.easy_starts = (Gaussian(self.standing(), np.full(len(low), easy_std)),)
-        self.start = self.task_start
+        self.start = start or self.task_start
         self._healthy_steps = 0
         self._was_healthy = False
         self._start_x = 0.0
+
+    def _setup_get_up(self, start: Gaussian | None, strict_get_up: bool) -> None:
+        """Starts lying on the back at rest (see `step` for `strict_get_up`)."""
+        self.strict_get_up = strict_get_up
+        self._setup_relay(_lying(self.init_qpos, self.model.nv), 0.02, 0.005, start)
 
     def standing(self) -> np.ndarray:
         """The relay state of gymnasium's own start: standing at rest."""
@@ -301,8 +312,7 @@ class HopperGetUp(_GymnasiumRelay, HopperEnv):
         **kwargs: Any,
     ):
         HopperEnv.__init__(self, terminate_when_unhealthy=False, **kwargs)
-        self.strict_get_up = strict_get_up
-        self._setup_relay(_lying(self.init_qpos, self.model.nv), 0.02, 0.005)
+        self._setup_get_up(start, strict_get_up)
         # MANUAL: at rest with the torso tipped back ever further, then lying on its back
         # (each start is lifted clear of the floor when drawn).
         self.subtasks = tuple(
@@ -312,8 +322,6 @@ class HopperGetUp(_GymnasiumRelay, HopperEnv):
             )
             for pitch in (-0.05, -0.5, -1.0)
         ) + (Gaussian(np.array([0.1, -np.pi / 2] + [0.0] * 9), np.full(11, 0.02)),)
-        if start is not None:
-            self.start = start
 
 
 class WalkerGetUp(_GymnasiumRelay, Walker2dEnv):
@@ -328,10 +336,7 @@ class WalkerGetUp(_GymnasiumRelay, Walker2dEnv):
         **kwargs: Any,
     ):
         Walker2dEnv.__init__(self, terminate_when_unhealthy=False, **kwargs)
-        self.strict_get_up = strict_get_up
-        self._setup_relay(_lying(self.init_qpos, self.model.nv), 0.02, 0.005)
-        if start is not None:
-            self.start = start
+        self._setup_get_up(start, strict_get_up)
 
 
 class WalkerPushed(_GymnasiumRelay, Walker2dEnv):
@@ -343,9 +348,7 @@ class WalkerPushed(_GymnasiumRelay, Walker2dEnv):
         Walker2dEnv.__init__(self, **kwargs)
         pushed = self.standing()
         pushed[self.model.nq - 1] = -2.0  # x velocity
-        self._setup_relay(pushed, 0.005, 0.005)
-        if start is not None:
-            self.start = start
+        self._setup_relay(pushed, 0.005, 0.005, start)
 
     def success(self) -> bool:
         return bool(self.is_healthy and self.data.qpos[0] - self._start_x > 0.0)
@@ -382,11 +385,9 @@ class HumanoidOffPlane(_GymnasiumRelay, HumanoidEnv):
         nq = self.model.nq - self.unobserved_qpos
         off_plane[nq + 1] = self.drift  # world y velocity
         off_plane[nq + 3] = 0.5  # roll rate (about the torso's own x axis)
-        self._setup_relay(off_plane, 0.01, 0.01)
+        self._setup_relay(off_plane, 0.01, 0.01, start)
         self.in_plane_start = self.easy_starts[0]
         self.subtasks = (self.in_plane_start, self.task_start)
-        if start is not None:
-            self.start = start
 
     def project(self, state: np.ndarray) -> np.ndarray:
         """The torso's quaternion normalised, then inside the box and out of the ground."""
