@@ -50,6 +50,32 @@ def test_auto_grows_a_chain_toward_the_task_start_and_resumes(tmp_path):
         RelayTraining(RelayConfig(**dict(TINY, max_nodes=1)), partial, log=lambda _: None)
 
 
+def test_auto_killed_after_two_nodes_resumes_with_the_third(tmp_path, monkeypatch):
+    """Resumed with two nodes saved, AUTO keeps them and grows the chain from the last:
+    the third node is node 1's child and the samples carry on from the checkpoint."""
+    config = RelayConfig(**dict(TINY, max_nodes=3))
+    out = tmp_path / "auto"
+    real = RelayTraining.add
+
+    def killed_after_two(self, node, relay):
+        result = real(self, node, relay)
+        if len(self.graph.nodes) == 2:
+            raise KeyboardInterrupt
+        return result
+
+    monkeypatch.setattr(RelayTraining, "add", killed_after_two)
+    with pytest.raises(KeyboardInterrupt):
+        RelayTraining(config, out, log=lambda _: None).run()
+    before = json.loads((out / "checkpoint.json").read_text())
+    monkeypatch.setattr(RelayTraining, "add", real)
+    manifest = RelayTraining(config, out, resume=True, log=lambda _: None).run()
+    graph = RelayGraph.load(out / "graph")
+    assert [n.parent for n in graph.nodes] == [None, 0, 1]
+    curve = json.loads((out / "curve.json").read_text())
+    assert curve[:2] == before["curve"] and len(curve) == 3
+    assert manifest["steps"] > before["samples"]
+
+
 def test_baselines_take_the_auto_runs_sequence(tmp_path):
     auto = tmp_path / "auto"
     RelayTraining(RelayConfig(**TINY), auto, log=lambda _: None).run()

@@ -321,9 +321,9 @@ class RelayTraining:
             parent = None
             k = 0
             while len(self.graph.nodes) < c.max_nodes:
-                done_here = [n for n in self.graph.nodes if n.chain == chain]
+                done_here = [i for i, n in enumerate(self.graph.nodes) if n.chain == chain]
                 if k < len(done_here):  # resumed: this node exists already
-                    parent = self.graph.nodes.index(done_here[k])
+                    parent = done_here[k]
                     k += 1
                     continue
                 if starts is not None:
