@@ -28,7 +28,7 @@ from fallsafe.errors import FallsafeError
 from fallsafe.learn.artifacts import require_same_config
 from fallsafe.methods.relay import RelayConfig, RelayGraph, RelayTraining, StartSpec
 from fallsafe.methods.relay.graph import run_episodes
-from fallsafe.methods.relay.train import SETTINGS_BEFORE_ADDED, make_task
+from fallsafe.methods.relay.train import SETTINGS_BEFORE_ADDED, make_task, samples_to_reach
 from fallsafe.tasks import (
     CARTPOLE_SWINGUP,
     HOPPER_GETUP,
@@ -150,7 +150,7 @@ def main() -> None:
         for m, r in results.items()
     }
     baselines = ("nr", "cl", "one")
-    claims = {}
+    claims, reached = {}, {}
     for method in ("auto", "manual"):
         if method in summary:
             for measure, name in (("mean_return", "above"), ("success_rate", "succeeds_more_than")):
@@ -160,7 +160,9 @@ def main() -> None:
     if "auto" in summary:
         claims["auto_above_nr"] = summary["auto"]["mean_return"] > summary["nr"]["mean_return"]
         if "manual" in summary:
-            claims["auto_fewer_samples_than_manual"] = (
+            efficiency, reached = _sample_efficiency(curves["auto"], curves["manual"])
+            claims |= efficiency
+            claims["auto_fewer_samples_than_manual_in_all"] = (
                 summary["auto"]["samples"] < summary["manual"]["samples"]
             )
     result = {
@@ -179,6 +181,7 @@ def main() -> None:
         "curves": curves,
         "returns_by_alpha": {a: m["mean_return"] for a, m in alphas.items()},
         "success_by_alpha": {a: m["success_rate"] for a, m in alphas.items()},
+        "samples_to_reach": reached,
         "thesis_claims_here": claims,
     }
     from _common import RESULTS, write
@@ -192,6 +195,26 @@ def main() -> None:
         )
     print("returns by alpha:", result["returns_by_alpha"])
     print("claims:", claims, "->", path)
+
+
+def _sample_efficiency(auto: list[dict], manual: list[dict]) -> tuple[dict, dict]:
+    """AUTO more sample-efficient than MANUAL, read off the testing curves: fewer samples to
+    the success target, and to the best return the weaker of the two reached (None: neither
+    got there); and the samples each took to get there."""
+    target = RelayConfig().success_target
+    level = min(max(r["mean_return"] for r in c) for c in (auto, manual))
+    claims, reached = {}, {}
+    for measure, value, name in (
+        ("success_rate", target, "success"),
+        ("mean_return", level, "return"),
+    ):
+        a, m = samples_to_reach(auto, measure, value), samples_to_reach(manual, measure, value)
+        reached[name] = {"level": value, "auto_samples": a, "manual_samples": m}
+        either = a is not None or m is not None
+        claims[f"auto_reaches_{name}_sooner_than_manual"] = (
+            (m is None or (a is not None and a < m)) if either else None
+        )
+    return claims, reached
 
 
 def _plot(result: dict, path: Path) -> None:

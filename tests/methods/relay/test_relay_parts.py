@@ -6,6 +6,7 @@ from fallsafe.errors import FallsafeError
 from fallsafe.methods.relay import RelayConfig, RelayController, RelayGraph, RelayNode
 from fallsafe.methods.relay.discovery import next_node_mean
 from fallsafe.methods.relay.threshold import Threshold, fit_threshold, label_states
+from fallsafe.methods.relay.train import samples_to_reach
 from fallsafe.tasks.relay import Gaussian
 
 
@@ -187,3 +188,14 @@ def test_threshold_draw_widens_while_every_state_is_good(tmp_path, monkeypatch, 
     box = run.probe.state_high - run.probe.state_low
     floor = 0.02 * box
     np.testing.assert_allclose(node.zone_std, np.maximum(0.1 * np.sqrt(draws[-1]), floor))
+
+
+def test_samples_to_reach_reads_the_first_row_at_the_level():
+    curve = [
+        {"samples": 100, "mean_return": 5.0, "success_rate": 0.0},
+        {"samples": 250, "mean_return": 80.0, "success_rate": 0.9},
+        {"samples": 400, "mean_return": 60.0, "success_rate": 1.0},
+    ]
+    assert samples_to_reach(curve, "mean_return", 60.0) == 250
+    assert samples_to_reach(curve, "success_rate", 1.0) == 400
+    assert samples_to_reach(curve, "mean_return", 81.0) is None

@@ -496,6 +496,16 @@ class RelayTraining:
         return manifest
 
 
+def samples_to_reach(curve: list[dict], measure: str, level: float) -> int | None:
+    """Samples a run's testing curve had used when `measure` ('mean_return' or
+    'success_rate') first reached `level`; None if it never did. Sample efficiency
+    compares runs by this, not by the samples they used in all."""
+    for row in curve:
+        if row[measure] >= level:
+            return int(row["samples"])
+    return None
+
+
 def _refit_value(
     model: PPO, task, states: np.ndarray, targets: np.ndarray, epochs: int = 300
 ) -> None:
