@@ -3,9 +3,11 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
+from stable_baselines3 import PPO
 
 from fallsafe.errors import FallsafeError
 from fallsafe.methods.relay import RelayConfig, RelayGraph, RelayTraining
+from fallsafe.methods.relay.train import NODE_IN_TRAINING
 from fallsafe.tasks.relay import Gaussian
 
 TINY = dict(
@@ -74,6 +76,38 @@ def test_auto_killed_after_two_nodes_resumes_with_the_third(tmp_path, monkeypatc
     curve = json.loads((out / "curve.json").read_text())
     assert curve[:2] == before["curve"] and len(curve) == 3
     assert manifest["steps"] > before["samples"]
+
+
+def test_a_node_killed_between_rounds_resumes_after_them(tmp_path, monkeypatch):
+    """Killed after the first of a node's three rounds, the resumed run trains that node's
+    two rounds left (not three afresh), from the saved policy and the start it had."""
+    config = RelayConfig(**dict(TINY, max_nodes=1, node_rounds=3))
+    out = tmp_path / "auto"
+    monkeypatch.setattr(RelayTraining, "node_success_rate", lambda *_: 0.0)
+    real = RelayTraining._save_node_in_training
+
+    def killed_after_one_round(self, *args):
+        real(self, *args)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(RelayTraining, "_save_node_in_training", killed_after_one_round)
+    with pytest.raises(KeyboardInterrupt):
+        RelayTraining(config, out, log=lambda _: None).run()
+    assert (out / NODE_IN_TRAINING / "model.zip").is_file()
+    monkeypatch.setattr(RelayTraining, "_save_node_in_training", real)
+    learned = []
+    real_learn = PPO.learn
+
+    def counted(model, steps, **kwargs):
+        learned.append(steps)
+        return real_learn(model, steps, **kwargs)
+
+    monkeypatch.setattr(PPO, "learn", counted)
+    RelayTraining(config, out, resume=True, log=lambda _: None).run()
+    assert learned == [512, 512]
+    node = RelayGraph.load(out / "graph").nodes[0]
+    assert node.samples == 3 * 512 and node.model.num_timesteps >= 3 * 512
+    assert not (out / NODE_IN_TRAINING).exists()
 
 
 def test_baselines_take_the_auto_runs_sequence(tmp_path):

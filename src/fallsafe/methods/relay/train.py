@@ -17,14 +17,16 @@
 
 Every method writes `graph.json` and `node_K.zip` (a one-node graph for cl and one),
 `curve.json` (return and success from the task's own start against samples used) and
-`manifest.json`. A run checkpoints after every node (the graph so far; cl and one after
-every quarter of a stage) and resumes from there; samples count training steps, the
+`manifest.json`. A run checkpoints after every node (the graph so far), the node in
+training after each of its rounds (cl and one after every quarter of a stage), and
+resumes from there; samples count training steps, the
 threshold rollouts and the nodes' success checks.
 """
 
 from __future__ import annotations
 
 import json
+import shutil
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -50,6 +52,7 @@ from fallsafe.tasks.relay import Gaussian, RelayStartMixin
 # How runs behaved before these settings existed: the Gini tree, no widening, one round
 # of training per node.
 SETTINGS_BEFORE_ADDED = {"threshold_rule": "gini", "threshold_widening": 1.0, "node_rounds": 1}
+NODE_IN_TRAINING = "node_in_training"  # the node a run is training, saved every round
 
 
 def make_task(task: str, start: Gaussian | None = None) -> gym.Env:
@@ -156,31 +159,89 @@ class RelayTraining:
     ) -> RelayNode:
         """A node's policy: `steps` PPO steps if given (NR: as many as AUTO's node), else
         steps_per_node at a time until node_success of node_check_episodes from `start`
-        succeed (a child: reach the parent's good zone), at most node_rounds times."""
+        succeed (a child: reach the parent's good zone), at most node_rounds times.
+
+        The node in training is saved after every round (`node_in_training/`); a resumed
+        run goes on from there, with the start it was training from."""
         c = self.config
-        model = self.new_model(
-            self.node_env(start, parent, relay, c.seed + 101 * len(self.graph.nodes))
-        )
-        if steps:
-            model.learn(steps, reset_num_timesteps=False)
-            trained = steps
+        index = len(self.graph.nodes)
+        env = self.node_env(start, parent, relay, c.seed + 101 * index)
+        saved = self._load_node_in_training(index, env)
+        if saved is None:
+            model, trained, rounds_done, finished = self.new_model(env), 0, 0, False
         else:
-            for round_ in range(1, c.node_rounds + 1):
-                model.learn(c.steps_per_node, reset_num_timesteps=False)
-                trained = round_ * c.steps_per_node
-                if round_ == c.node_rounds:
-                    break
+            start, model, trained, rounds_done, finished = saved
+        rounds = -(-steps // c.steps_per_node) if steps else c.node_rounds
+        for round_ in range(rounds_done + 1, rounds + 1):
+            if finished:
+                break
+            chunk = min(c.steps_per_node, steps - trained) if steps else c.steps_per_node
+            model.learn(chunk, reset_num_timesteps=False)
+            trained += chunk
+            if not steps and round_ < rounds:
                 rate = self.node_success_rate(model, start, parent, relay)
-                self.log(
-                    f"node {len(self.graph.nodes)}: {trained} steps, {rate:.0%} from its start"
-                )
-                if rate >= c.node_success:
-                    break
+                self.log(f"node {index}: {trained} steps, {rate:.0%} from its start")
+                finished = rate >= c.node_success
+            self._save_node_in_training(index, start, model, env, trained, round_, finished)
         self.samples += trained
         # The zone's scale comes with the threshold (compute_threshold).
         return RelayNode(
             start, parent, model, samples=trained, chain=chain, zone_radius=c.zone_radius
         )
+
+    def _save_node_in_training(
+        self,
+        index: int,
+        start: Gaussian,
+        model: PPO,
+        env: VecNormalize,
+        trained: int,
+        rounds: int,
+        finished: bool,
+    ) -> None:
+        if not (self.out / "checkpoint.json").exists():  # the first node: resumable too
+            self.checkpoint()
+        folder = self.out / NODE_IN_TRAINING
+        folder.mkdir(parents=True, exist_ok=True)
+        model.save(folder / "model.zip")
+        rms = env.ret_rms
+        write_json(
+            folder / "state.json",
+            {
+                "node": index,
+                "start": {"mean": start.mean.tolist(), "std": start.std.tolist()},
+                "trained": trained,
+                "rounds": rounds,
+                "finished": finished,
+                "samples": self.samples,  # the run's, with this node's checks so far
+                "wall_time_s": self.wall_time(),
+                "return_rms": {"mean": float(rms.mean), "var": float(rms.var), "count": rms.count},
+            },
+        )
+
+    def _load_node_in_training(
+        self, index: int, env: VecNormalize
+    ) -> tuple[Gaussian, PPO, int, int, bool] | None:
+        """(start, model, steps trained, rounds done, finished) of node `index` as a killed
+        run left it; None when no such node was in training."""
+        path = self.out / NODE_IN_TRAINING / "state.json"
+        if not (self.resumed and path.is_file()):
+            return None
+        try:
+            state = json.loads(path.read_text())
+        except json.JSONDecodeError as err:
+            raise FallsafeError(f"'{path}' is corrupt ({err}): delete its folder") from None
+        if state["node"] != index:
+            return None
+        model = PPO.load(path.parent / "model.zip", env=env, device="cpu")
+        rms = state["return_rms"]
+        env.ret_rms.mean, env.ret_rms.var = np.float64(rms["mean"]), np.float64(rms["var"])
+        env.ret_rms.count = rms["count"]
+        self.samples = state["samples"]
+        self.wall_before += state["wall_time_s"] - self.wall_time()
+        start = Gaussian(np.array(state["start"]["mean"]), np.array(state["start"]["std"]))
+        self.log(f"node {index}: resuming after {state['trained']} steps")
+        return start, model, state["trained"], state["rounds"], state["finished"]
 
     def node_success_rate(
         self, model: PPO, start: Gaussian, parent: int | None, relay: bool
@@ -301,6 +362,7 @@ class RelayTraining:
         self.compute_threshold(node, relay)
         result = self.record(f"node {len(self.graph.nodes) - 1} (chain {node.chain})")
         self.checkpoint()
+        shutil.rmtree(self.out / NODE_IN_TRAINING, ignore_errors=True)
         return result
 
     # --- methods ------------------------------------------------------------------------
@@ -337,6 +399,7 @@ class RelayTraining:
                     if start is None:  # merged into another chain's node
                         break
                 node = self.train_node(start, parent, relay, chain, steps=steps and steps[k])
+                start = node.start  # a resumed node's own
                 result = self.add(node, relay)
                 parent, k = len(self.graph.nodes) - 1, k + 1
                 at_task_start = np.allclose(start.mean, target) and np.allclose(
