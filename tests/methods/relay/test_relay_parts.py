@@ -148,6 +148,20 @@ def test_config_checks():
         RelayController(RelayGraph("none", []))
 
 
+def test_discovery_moves_within_a_narrow_good_zone_under_a_steep_pull():
+    """V >= 0.99 only within 0.01 of the start and a strong pull toward the target: the
+    mean still moves to the zone's edge (raw gradient steps, 2000 long here, jumped past
+    the zone at every size and never moved)."""
+
+    def value(states: torch.Tensor) -> torch.Tensor:
+        return 1.0 - 100.0 * ((states[:, 0] - 1.0) ** 2)
+
+    mean, v = next_node_mean(
+        value, np.array([1.0]), np.array([0.0]), 0.99, lambda s: s, np.array([1.0]), w=1000.0
+    )
+    assert v >= 0.99 and mean[0] == pytest.approx(0.99, abs=0.002)
+
+
 def test_discovery_climbs_into_the_good_zone_from_a_start_below_the_threshold():
     def value(states: torch.Tensor) -> torch.Tensor:
         return 10.0 - (states**2).sum(-1)

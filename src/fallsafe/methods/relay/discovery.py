@@ -2,8 +2,9 @@
 
 Minimise V_k(s) + w |(s - mu_rho) / scale|^2 subject to V_k(s) >= tau_k and the task's
 constraints, by feasible descent: from the parent's mean, step along the objective's
-gradient (through the value network), project onto the constraints, and halve the step
-until the new point keeps V_k >= tau_k and lowers the objective; stop when no step does.
+gradient (through the value network; at most `lr` long in normalised units), project onto
+the constraints, and halve the step until the new point keeps V_k >= tau_k and lowers the
+objective; stop when no step does.
 Lower value pulls toward states the parent barely handles, the distance term toward the
 task's own start. `scale` (the state box's extent) makes the distance unit-free; both
 terms are divided by their size at the start, so w weighs them alike on any task.
@@ -52,7 +53,7 @@ def next_node_mean(
             break
         x = torch.as_tensor(s[None], dtype=torch.float32).requires_grad_(True)
         value(x)[0].backward()
-        direction = x.grad[0].numpy() * scale**2 / v_scale
+        direction = _unit_step(x.grad[0].numpy(), scale)
         step = lr
         while step > 1e-4:
             candidate = np.asarray(project(s + step * direction), dtype=float)
@@ -71,8 +72,7 @@ def next_node_mean(
         distance = (((x[0] - torch.as_tensor(target)) / torch.as_tensor(scale)) ** 2).sum()
         loss = value(x)[0] / v_scale + w * distance / d_scale
         loss.backward()
-        # A step in the box's units: the gradient in normalised coordinates, scaled back.
-        direction = x.grad[0].numpy() * scale**2
+        direction = _unit_step(x.grad[0].numpy(), scale)
         step = lr
         while step > 1e-4:
             candidate = np.asarray(project(s - step * direction), dtype=float)
@@ -84,3 +84,15 @@ def next_node_mean(
         else:
             break
     return s, v
+
+
+def _unit_step(gradient: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """The gradient's direction in normalised coordinates (s / scale), as a step of unit
+    normalised length in the box's units. Steps are then `lr` long at most and halve
+    to 1e-4: with the raw gradient, whose size grows as the mean nears the task's start
+    (the distance term is divided by its size at the start), the smallest step still
+    jumped out of the good zone and discovery stopped where it began (a hopper chain
+    stalled at 0.19 from the lying start, V far above the threshold)."""
+    g = gradient * scale
+    norm = float(np.linalg.norm(g))
+    return g / norm * scale if norm > 0 else np.zeros_like(g)
