@@ -60,3 +60,22 @@ def test_a_manifest_holds_the_standard_keys_and_the_versions(tmp_path):
     with pytest.raises(ValueError, match="lacks seed, steps"):
         write_manifest(tmp_path / "b", {k: 1 for k in MANIFEST_KEYS if k not in ("seed", "steps")})
     assert not (tmp_path / "b").exists()
+
+
+def test_a_manifest_names_the_commit_of_a_checkout(tmp_path):
+    """Installed from a git checkout (as the README's install is), the versions name the
+    commit the code came from, marked when src/ differs from it."""
+    import subprocess
+    from pathlib import Path
+
+    import fallsafe
+
+    root = Path(fallsafe.__file__).resolve().parents[2]
+    if not (root / ".git").exists():
+        pytest.skip("fallsafe is not installed from a git checkout")
+    head = subprocess.run(
+        ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True
+    ).stdout.strip()
+    write_manifest(tmp_path, dict.fromkeys(MANIFEST_KEYS, 1))
+    saved = json.loads((tmp_path / "manifest.json").read_text())
+    assert saved["versions"]["fallsafe_commit"].split("+")[0] == head

@@ -32,7 +32,7 @@ def versions() -> dict[str, str]:
 
     import fallsafe
 
-    return {
+    found = {
         "fallsafe": fallsafe.__version__,
         "python": platform.python_version(),
         "mujoco": mujoco.__version__,
@@ -41,6 +41,33 @@ def versions() -> dict[str, str]:
         "torch": torch.__version__,
         "numpy": numpy.__version__,
     }
+    commit = source_commit()
+    return found | {"fallsafe_commit": commit} if commit else found
+
+
+def source_commit() -> str | None:
+    """The git commit fallsafe runs from (with '+changes' when the tree differs from it),
+    for an install from a checkout; None otherwise. The version alone does not name the
+    code a run was made with between releases."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[3]
+    if not (root / ".git").exists():
+        return None
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True
+        )
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "src"],
+            capture_output=True,
+            text=True,
+        )
+    except OSError:
+        return None
+    if head.returncode != 0:
+        return None
+    return head.stdout.strip() + ("+changes" if dirty.stdout.strip() else "")
 
 
 def write_json(path: Path, data: Any) -> None:
