@@ -94,6 +94,11 @@ def test_a_node_killed_between_rounds_resumes_after_them(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         RelayTraining(config, out, log=lambda _: None).run()
     assert (out / NODE_IN_TRAINING / "model.zip").is_file()
+    # The start the node was training from wins over the one the resumed run would give.
+    state_path = out / NODE_IN_TRAINING / "state.json"
+    state = json.loads(state_path.read_text())
+    state["start"]["mean"][0] += 0.1
+    state_path.write_text(json.dumps(state))
     monkeypatch.setattr(RelayTraining, "_save_node_in_training", real)
     learned = []
     real_learn = PPO.learn
@@ -107,6 +112,7 @@ def test_a_node_killed_between_rounds_resumes_after_them(tmp_path, monkeypatch):
     assert learned == [512, 512]
     node = RelayGraph.load(out / "graph").nodes[0]
     assert node.samples == 3 * 512 and node.model.num_timesteps >= 3 * 512
+    assert np.allclose(node.start.mean, state["start"]["mean"])
     assert not (out / NODE_IN_TRAINING).exists()
 
 

@@ -165,12 +165,15 @@ class RelayTraining:
         run goes on from there, with the start it was training from."""
         c = self.config
         index = len(self.graph.nodes)
+        saved = self._node_in_training(index)
+        if saved is not None:
+            start = Gaussian(np.array(saved["start"]["mean"]), np.array(saved["start"]["std"]))
         env = self.node_env(start, parent, relay, c.seed + 101 * index)
-        saved = self._load_node_in_training(index, env)
         if saved is None:
             model, trained, rounds_done, finished = self.new_model(env), 0, 0, False
         else:
-            start, model, trained, rounds_done, finished = saved
+            model = self._resume_node(saved, env)
+            trained, rounds_done, finished = saved["trained"], saved["rounds"], saved["finished"]
         rounds = -(-steps // c.steps_per_node) if steps else c.node_rounds
         for round_ in range(rounds_done + 1, rounds + 1):
             if finished:
@@ -219,11 +222,9 @@ class RelayTraining:
             },
         )
 
-    def _load_node_in_training(
-        self, index: int, env: VecNormalize
-    ) -> tuple[Gaussian, PPO, int, int, bool] | None:
-        """(start, model, steps trained, rounds done, finished) of node `index` as a killed
-        run left it; None when no such node was in training."""
+    def _node_in_training(self, index: int) -> dict[str, Any] | None:
+        """The saved state of node `index` as a killed run left it, if this run resumes
+        one; None otherwise."""
         path = self.out / NODE_IN_TRAINING / "state.json"
         if not (self.resumed and path.is_file()):
             return None
@@ -231,17 +232,19 @@ class RelayTraining:
             state = json.loads(path.read_text())
         except json.JSONDecodeError as err:
             raise FallsafeError(f"'{path}' is corrupt ({err}): delete its folder") from None
-        if state["node"] != index:
-            return None
-        model = PPO.load(path.parent / "model.zip", env=env, device="cpu")
+        return state if state["node"] == index else None
+
+    def _resume_node(self, state: dict[str, Any], env: VecNormalize) -> PPO:
+        """The saved node's policy on `env`, with the return normaliser, samples and wall
+        time as they were."""
+        model = PPO.load(self.out / NODE_IN_TRAINING / "model.zip", env=env, device="cpu")
         rms = state["return_rms"]
         env.ret_rms.mean, env.ret_rms.var = np.float64(rms["mean"]), np.float64(rms["var"])
         env.ret_rms.count = rms["count"]
         self.samples = state["samples"]
         self.wall_before += state["wall_time_s"] - self.wall_time()
-        start = Gaussian(np.array(state["start"]["mean"]), np.array(state["start"]["std"]))
-        self.log(f"node {index}: resuming after {state['trained']} steps")
-        return start, model, state["trained"], state["rounds"], state["finished"]
+        self.log(f"node {state['node']}: resuming after {state['trained']} steps")
+        return model
 
     def node_success_rate(
         self, model: PPO, start: Gaussian, parent: int | None, relay: bool
