@@ -9,8 +9,8 @@ own start against samples), final return and success rate (a finished run's meas
 again with the current execution), the thresholds' confusion
 matrices, returns against alpha; and relay_<task>.png. Beside them, the thesis's claims:
 AUTO and MANUAL above the baselines, AUTO more sample-efficient than MANUAL, AUTO above NR,
-insensitive to alpha once it is large enough. MANUAL runs on the tasks that name subtasks
-(cart-pole, hopper, humanoid). The humanoid, as in the thesis, runs MANUAL only (walk in
+insensitive to alpha once it is large enough. MANUAL runs through the task's own subtasks
+(`fallsafe.tasks.relay`). The humanoid, as in the thesis, runs MANUAL only (walk in
 the sagittal plane, then come back into it from off the plane; execution switches to
 non-parent nodes), and the baselines take MANUAL's sequence.
 

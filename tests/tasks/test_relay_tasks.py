@@ -29,6 +29,19 @@ def test_an_episode_starts_from_the_relay_state_it_draws(task):
     assert np.allclose(obs, state)
 
 
+@pytest.mark.parametrize("task", [HOPPER_GETUP, WALKER_GETUP, WALKER_PUSHED])
+def test_manual_subtasks_lead_from_standing_to_the_tasks_start(task):
+    """MANUAL's subtasks: the first near gymnasium's standing start, each one farther from
+    it, the last the task's own start."""
+    env = gym.make(task).unwrapped
+    scale = env.state_high - env.state_low
+    means = [env.project(g.mean) for g in env.subtasks]
+    away = [np.linalg.norm((m - env.standing()) / scale) for m in means]
+    assert len(means) == 4 and away[0] < 0.05
+    assert all(a < b for a, b in zip(away, away[1:], strict=False))
+    assert np.allclose(means[-1], env.task_start.mean)
+
+
 def test_project_lifts_a_lying_body_out_of_the_ground():
     env = gym.make(HOPPER_GETUP).unwrapped
     state = env.task_start.mean.copy()

@@ -9,7 +9,9 @@ state of every task here is its observation; `observe_states` (the identity, but
 the velocities gymnasium clips) maps states to observations differentiably (torch), so
 node discovery can step through a value network; `success()` says whether the episode just ended
 solved the task; `subtasks` are the starts of the MANUAL method (the user's subtasks, from
-the goal's side to the task's start), where a task has them.
+the goal's side to the task's start): ours for the cart-pole (the pole ever farther from
+upright), the get-ups (tipped back ever further, then lying) and the pushed walker
+(moving backward ever faster), the thesis's for the humanoid.
 
 - fallsafe/CartpoleSwingUp-v0: starts with the pole hanging, the cart at rest; relay
   state its observation (x, cos theta, sin theta, xdot, thetadot); success: upright
@@ -224,9 +226,21 @@ class _GymnasiumRelay(RelayStartMixin):
         self._start_x = 0.0
 
     def _setup_get_up(self, start: Gaussian | None, strict_get_up: bool) -> None:
-        """Starts lying on the back at rest (see `step` for `strict_get_up`)."""
+        """Starts lying on the back at rest (see `step` for `strict_get_up`). MANUAL's
+        subtasks: at rest with the torso tipped back ever further (-0.05, -0.5, -1 rad),
+        then lying on the back (each start is lifted clear of the floor when drawn)."""
         self.strict_get_up = strict_get_up
         self._setup_relay(_lying(self.init_qpos, self.model.nv), 0.02, 0.005, start)
+        size = len(self.task_start.mean)
+        tipped = []
+        for pitch in (-0.05, -0.5, -1.0):
+            mean = np.zeros(size)
+            mean[:2] = (self.init_qpos[1] if pitch > -0.1 else 0.1, pitch)
+            std = np.full(size, 0.005)
+            std[1] = 0.05
+            tipped.append(Gaussian(mean, std))
+        lying = Gaussian(_lying(self.init_qpos, self.model.nv), np.full(size, 0.02))
+        self.subtasks = (*tipped, lying)
 
     def standing(self) -> np.ndarray:
         """The relay state of gymnasium's own start: standing at rest."""
@@ -313,15 +327,6 @@ class HopperGetUp(_GymnasiumRelay, HopperEnv):
     ):
         HopperEnv.__init__(self, terminate_when_unhealthy=False, **kwargs)
         self._setup_get_up(start, strict_get_up)
-        # MANUAL: at rest with the torso tipped back ever further, then lying on its back
-        # (each start is lifted clear of the floor when drawn).
-        self.subtasks = tuple(
-            Gaussian(
-                np.array([1.25 if pitch > -0.1 else 0.1, pitch] + [0.0] * 9),
-                np.array([0.005, 0.05] + [0.005] * 9),
-            )
-            for pitch in (-0.05, -0.5, -1.0)
-        ) + (Gaussian(np.array([0.1, -np.pi / 2] + [0.0] * 9), np.full(11, 0.02)),)
 
 
 class WalkerGetUp(_GymnasiumRelay, Walker2dEnv):
@@ -349,6 +354,13 @@ class WalkerPushed(_GymnasiumRelay, Walker2dEnv):
         pushed = self.standing()
         pushed[self.model.nq - 1] = -2.0  # x velocity
         self._setup_relay(pushed, 0.005, 0.005, start)
+        # MANUAL: standing and moving backward ever faster, up to the task's 2 m/s.
+        subtasks = []
+        for speed in (0.5, 1.0, 1.5):
+            mean = self.standing()
+            mean[self.model.nq - 1] = -speed
+            subtasks.append(Gaussian(mean, self.task_start.std))
+        self.subtasks = (*subtasks, self.task_start)
 
     def success(self) -> bool:
         return bool(self.is_healthy and self.data.qpos[0] - self._start_x > 0.0)

@@ -180,11 +180,12 @@ def test_one_resumes_after_the_quarters_it_finished(tmp_path, monkeypatch):
     assert manifest["steps"] == 4 * quarter
 
 
-def test_manual_trains_through_the_tasks_own_subtasks(tmp_path):
+def test_manual_trains_through_the_tasks_own_subtasks(tmp_path, monkeypatch):
     """Without manual_starts, MANUAL's nodes start where the task's subtasks say, each the
     child of the one before; a task without subtasks, or starts of the wrong size, are
     refused before any training."""
     from fallsafe.tasks import CARTPOLE_SWINGUP, WALKER_PUSHED
+    from fallsafe.tasks.relay import WalkerPushed
 
     RelayTraining(RelayConfig(method="manual", **TINY), tmp_path / "m", log=lambda _: None).run()
     graph = RelayGraph.load(tmp_path / "m" / "graph")
@@ -192,6 +193,13 @@ def test_manual_trains_through_the_tasks_own_subtasks(tmp_path):
     assert [n.parent for n in graph.nodes] == [None, 0]
     for node, subtask in zip(graph.nodes, subtasks, strict=False):
         assert np.allclose(node.start.mean, subtask.mean)
+    real_init = WalkerPushed.__init__
+
+    def without_subtasks(self, *args, **kwargs):
+        real_init(self, *args, **kwargs)
+        self.subtasks = ()
+
+    monkeypatch.setattr(WalkerPushed, "__init__", without_subtasks)
     walker = RelayConfig(method="manual", task=WALKER_PUSHED, **TINY)
     with pytest.raises(FallsafeError, match="names no subtasks"):
         RelayTraining(walker, tmp_path / "w", log=lambda _: None).run()
