@@ -7,7 +7,7 @@ from stable_baselines3 import PPO
 
 from fallsafe.errors import FallsafeError
 from fallsafe.methods.relay import RelayConfig, RelayGraph, RelayTraining
-from fallsafe.methods.relay.train import NODE_IN_TRAINING
+from fallsafe.methods.relay.checkpoint import FOLDER as NODE_IN_TRAINING
 from fallsafe.tasks.relay import Gaussian
 
 TINY = dict(

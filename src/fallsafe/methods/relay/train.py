@@ -26,7 +26,6 @@ threshold rollouts and the nodes' success checks.
 from __future__ import annotations
 
 import json
-import shutil
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -41,18 +40,18 @@ from stable_baselines3.common.vec_env import VecNormalize
 from fallsafe.errors import FallsafeError
 from fallsafe.learn.artifacts import require_same_config, write_json, write_manifest
 from fallsafe.learn.vec_env import BatchedVecEnv
+from fallsafe.methods.relay.checkpoint import NodeInTraining, return_statistics
 from fallsafe.methods.relay.config import RelayConfig
 from fallsafe.methods.relay.discovery import next_node_mean
 from fallsafe.methods.relay.graph import RelayGraph, RelayNode, run_episodes
 from fallsafe.methods.relay.objective import RelayObjective
 from fallsafe.methods.relay.threshold import THRESHOLD_DRAW, fit_threshold, label_states
-from fallsafe.methods.relay.values import value_of_observations, values
+from fallsafe.methods.relay.values import refit_value, value_of_observations, values
 from fallsafe.tasks.relay import Gaussian, RelayStartMixin
 
 # How runs behaved before these settings existed: the Gini tree, no widening, one round
 # of training per node.
 SETTINGS_BEFORE_ADDED = {"threshold_rule": "gini", "threshold_widening": 1.0, "node_rounds": 1}
-NODE_IN_TRAINING = "node_in_training"  # the node a run is training, saved every round
 
 
 def make_task(task: str, start: Gaussian | None = None) -> gym.Env:
@@ -165,15 +164,16 @@ class RelayTraining:
         run goes on from there, with the start it was training from."""
         c = self.config
         index = len(self.graph.nodes)
-        saved = self._node_in_training(index)
-        if saved is not None:
-            start = Gaussian(np.array(saved["start"]["mean"]), np.array(saved["start"]["std"]))
-        env = self.node_env(start, parent, relay, c.seed + 101 * index)
+        saved = NodeInTraining.load(self.out, index) if self.resumed else None
+        env = self.node_env(saved.start if saved else start, parent, relay, c.seed + 101 * index)
         if saved is None:
             model, trained, rounds_done, finished = self.new_model(env), 0, 0, False
         else:
-            model = self._resume_node(saved, env)
-            trained, rounds_done, finished = saved["trained"], saved["rounds"], saved["finished"]
+            start, model = saved.start, saved.policy(self.out, env)
+            trained, rounds_done, finished = saved.trained, saved.rounds, saved.finished
+            self.samples = saved.samples
+            self.wall_before += saved.wall_time_s - self.wall_time()
+            self.log(f"node {index}: resuming after {trained} steps")
         rounds = -(-steps // c.steps_per_node) if steps else c.node_rounds
         for round_ in range(rounds_done + 1, rounds + 1):
             if finished:
@@ -185,66 +185,27 @@ class RelayTraining:
                 rate = self.node_success_rate(model, start, parent, relay)
                 self.log(f"node {index}: {trained} steps, {rate:.0%} from its start")
                 finished = rate >= c.node_success
-            self._save_node_in_training(index, start, model, env, trained, round_, finished)
+            state = NodeInTraining(
+                index,
+                start,
+                trained,
+                round_,
+                finished,
+                self.samples,
+                self.wall_time(),
+                return_statistics(env),
+            )
+            self._save_node_in_training(state, model)
         self.samples += trained
         # The zone's scale comes with the threshold (compute_threshold).
         return RelayNode(
             start, parent, model, samples=trained, chain=chain, zone_radius=c.zone_radius
         )
 
-    def _save_node_in_training(
-        self,
-        index: int,
-        start: Gaussian,
-        model: PPO,
-        env: VecNormalize,
-        trained: int,
-        rounds: int,
-        finished: bool,
-    ) -> None:
+    def _save_node_in_training(self, state: NodeInTraining, model: PPO) -> None:
         if not (self.out / "checkpoint.json").exists():  # the first node: resumable too
             self.checkpoint()
-        folder = self.out / NODE_IN_TRAINING
-        folder.mkdir(parents=True, exist_ok=True)
-        model.save(folder / "model.zip")
-        rms = env.ret_rms
-        write_json(
-            folder / "state.json",
-            {
-                "node": index,
-                "start": {"mean": start.mean.tolist(), "std": start.std.tolist()},
-                "trained": trained,
-                "rounds": rounds,
-                "finished": finished,
-                "samples": self.samples,  # the run's, with this node's checks so far
-                "wall_time_s": self.wall_time(),
-                "return_rms": {"mean": float(rms.mean), "var": float(rms.var), "count": rms.count},
-            },
-        )
-
-    def _node_in_training(self, index: int) -> dict[str, Any] | None:
-        """The saved state of node `index` as a killed run left it, if this run resumes
-        one; None otherwise."""
-        path = self.out / NODE_IN_TRAINING / "state.json"
-        if not (self.resumed and path.is_file()):
-            return None
-        try:
-            state = json.loads(path.read_text())
-        except json.JSONDecodeError as err:
-            raise FallsafeError(f"'{path}' is corrupt ({err}): delete its folder") from None
-        return state if state["node"] == index else None
-
-    def _resume_node(self, state: dict[str, Any], env: VecNormalize) -> PPO:
-        """The saved node's policy on `env`, with the return normaliser, samples and wall
-        time as they were."""
-        model = PPO.load(self.out / NODE_IN_TRAINING / "model.zip", env=env, device="cpu")
-        rms = state["return_rms"]
-        env.ret_rms.mean, env.ret_rms.var = np.float64(rms["mean"]), np.float64(rms["var"])
-        env.ret_rms.count = rms["count"]
-        self.samples = state["samples"]
-        self.wall_before += state["wall_time_s"] - self.wall_time()
-        self.log(f"node {state['node']}: resuming after {state['trained']} steps")
-        return model
+        state.save(self.out, model)
 
     def node_success_rate(
         self, model: PPO, start: Gaussian, parent: int | None, relay: bool
@@ -281,7 +242,7 @@ class RelayTraining:
         node.zone_std = np.maximum(node.start.std * np.sqrt(factor), 0.02 * box)
         if c.refit_value:
             node.threshold_before_refit = node.threshold
-            _refit_value(node.model, self.probe, states, discounted)
+            refit_value(node.model, self.probe, states, discounted)
             node.threshold = fit_threshold(
                 values(node.model, self.probe, states), good, c.threshold_rule, factor
             )
@@ -365,7 +326,7 @@ class RelayTraining:
         self.compute_threshold(node, relay)
         result = self.record(f"node {len(self.graph.nodes) - 1} (chain {node.chain})")
         self.checkpoint()
-        shutil.rmtree(self.out / NODE_IN_TRAINING, ignore_errors=True)
+        NodeInTraining.clear(self.out)
         return result
 
     # --- methods ------------------------------------------------------------------------
@@ -570,19 +531,3 @@ def samples_to_reach(curve: list[dict], measure: str, level: float) -> int | Non
         if row[measure] >= level:
             return int(row["samples"])
     return None
-
-
-def _refit_value(
-    model: PPO, task, states: np.ndarray, targets: np.ndarray, epochs: int = 300
-) -> None:
-    """Regress the critic on Monte Carlo discounted returns from the threshold states."""
-    policy = model.policy
-    params = list(policy.mlp_extractor.value_net.parameters()) + list(policy.value_net.parameters())
-    optimiser = torch.optim.Adam(params, lr=1e-3)
-    obs = task.observe_states(torch.as_tensor(states, dtype=torch.float32))
-    y = torch.as_tensor(targets, dtype=torch.float32)
-    for _ in range(epochs):
-        optimiser.zero_grad()
-        loss = torch.mean((value_of_observations(model, obs) - y) ** 2)
-        loss.backward()
-        optimiser.step()

@@ -18,3 +18,17 @@ def values(model, task, states: np.ndarray) -> np.ndarray:
     with torch.no_grad():
         obs = task.observe_states(torch.as_tensor(np.atleast_2d(states), dtype=torch.float32))
         return value_of_observations(model, obs).numpy()
+
+
+def refit_value(model, task, states: np.ndarray, targets: np.ndarray, epochs: int = 300) -> None:
+    """Regress the critic on Monte Carlo discounted returns from the threshold states."""
+    policy = model.policy
+    params = list(policy.mlp_extractor.value_net.parameters()) + list(policy.value_net.parameters())
+    optimiser = torch.optim.Adam(params, lr=1e-3)
+    obs = task.observe_states(torch.as_tensor(states, dtype=torch.float32))
+    y = torch.as_tensor(targets, dtype=torch.float32)
+    for _ in range(epochs):
+        optimiser.zero_grad()
+        loss = torch.mean((value_of_observations(model, obs) - y) ** 2)
+        loss.backward()
+        optimiser.step()

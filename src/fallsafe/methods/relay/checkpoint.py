@@ -1,0 +1,71 @@
+"""The node a relay run is training, saved after each of its rounds, so that a killed run
+resumes inside the node (a node trains up to node_rounds x steps_per_node steps: 600k
+by default, 20 minutes of a hopper run)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import VecNormalize
+
+from fallsafe.errors import FallsafeError
+from fallsafe.learn.artifacts import write_json
+from fallsafe.tasks.relay import Gaussian
+
+FOLDER = "node_in_training"
+
+
+@dataclass
+class NodeInTraining:
+    node: int  # its index in the graph once added
+    start: Gaussian  # the start it trains from (a resumed run keeps it)
+    trained: int  # PPO steps so far
+    rounds: int  # rounds done
+    finished: bool  # solved its start: no more rounds
+    samples: int  # the run's samples, with this node's checks so far
+    wall_time_s: float  # the run's
+    return_rms: dict[str, Any]  # the reward normaliser's running return statistics
+
+    def save(self, out: Path, model: PPO) -> None:
+        folder = out / FOLDER
+        folder.mkdir(parents=True, exist_ok=True)
+        model.save(folder / "model.zip")
+        write_json(folder / "state.json", asdict(self) | {"start": self.start.to_json()})
+
+    @classmethod
+    def load(cls, out: Path, node: int) -> NodeInTraining | None:
+        """Node `node` as a killed run left it in `out`; None if that node was not in
+        training there."""
+        path = out / FOLDER / "state.json"
+        if not path.is_file():
+            return None
+        try:
+            state = json.loads(path.read_text())
+            state["start"] = Gaussian.from_json(state["start"])
+            saved = cls(**state)
+        except (json.JSONDecodeError, KeyError, TypeError) as err:
+            raise FallsafeError(f"'{path}' is corrupt ({err}): delete its folder") from None
+        return saved if saved.node == node else None
+
+    def policy(self, out: Path, env: VecNormalize) -> PPO:
+        """The saved policy on `env`, whose return normaliser goes back to where it was."""
+        model = PPO.load(out / FOLDER / "model.zip", env=env, device="cpu")
+        env.ret_rms.mean = np.float64(self.return_rms["mean"])
+        env.ret_rms.var = np.float64(self.return_rms["var"])
+        env.ret_rms.count = self.return_rms["count"]
+        return model
+
+    @staticmethod
+    def clear(out: Path) -> None:
+        shutil.rmtree(out / FOLDER, ignore_errors=True)
+
+
+def return_statistics(env: VecNormalize) -> dict[str, Any]:
+    rms = env.ret_rms
+    return {"mean": float(rms.mean), "var": float(rms.var), "count": float(rms.count)}
