@@ -199,13 +199,16 @@ def relay(
     ),
     seed: int = typer.Option(None, help="seed [0]"),
     out: Path = typer.Option(None, help="run folder [runs/relay/TASK-METHOD-sSEED]"),
-    resume: bool = typer.Option(False, help="continue from the run folder's checkpoint"),
+    resume: bool = typer.Option(
+        False, help="continue from the run folder's checkpoint (with --max-nodes: more nodes)"
+    ),
 ) -> None:
     """Learn a relay graph of policies (thesis 3.3) or one of its baselines.
 
     Writes graph/ (graph.json, node_K.zip), curve.json (return and success from the
     task's own start against samples) and manifest.json under --out; checkpoints after
-    every node.
+    every node and every round of the node in training. A resume may raise --max-nodes:
+    a chain that ran out of nodes goes on.
 
     Example: fallsafe train relay --task fallsafe/CartpoleSwingUp-v0 --method auto
              fallsafe train relay --task fallsafe/HumanoidOffPlane-v0 --method manual

@@ -47,9 +47,14 @@ def test_auto_grows_a_chain_toward_the_task_start_and_resumes(tmp_path):
     partial = tmp_path / "partial"
     RelayTraining(RelayConfig(**dict(TINY, max_nodes=1)), partial, log=lambda _: None).run()
     with pytest.raises(FallsafeError, match="another config"):
-        RelayTraining(config, partial, resume=True, log=lambda _: None)
+        RelayTraining(RelayConfig(**dict(TINY, alpha=10.0)), partial, resume=True)
     with pytest.raises(FallsafeError, match="--resume"):
         RelayTraining(RelayConfig(**dict(TINY, max_nodes=1)), partial, log=lambda _: None)
+    # A chain that ran out of nodes goes on when a resume allows more.
+    extended = RelayTraining(config, partial, resume=True, log=lambda _: None).run()
+    nodes = RelayGraph.load(partial / "graph").nodes
+    assert extended["nodes"] == 2 and [n.parent for n in nodes] == [None, 0]
+    assert extended["config"]["max_nodes"] == 2
 
 
 def test_auto_killed_after_two_nodes_resumes_with_the_third(tmp_path, monkeypatch):
@@ -114,6 +119,16 @@ def test_a_node_killed_between_rounds_resumes_after_them(tmp_path, monkeypatch):
     assert node.samples == 3 * 512 and node.model.num_timesteps >= 3 * 512
     assert np.allclose(node.start.mean, state["start"]["mean"])
     assert not (out / NODE_IN_TRAINING).exists()
+
+
+def test_a_chain_that_succeeded_adds_no_node_when_a_resume_allows_more(tmp_path, monkeypatch):
+    solved = {"mean_return": 1.0, "success_rate": 1.0, "steps": 0}
+    monkeypatch.setattr(RelayTraining, "evaluate", lambda self: dict(solved))
+    out = tmp_path / "auto"
+    RelayTraining(RelayConfig(**dict(TINY, max_nodes=3)), out, log=lambda _: None).run()
+    assert len(RelayGraph.load(out / "graph").nodes) == 1  # solved by its root
+    config = RelayConfig(**dict(TINY, max_nodes=4))
+    assert RelayTraining(config, out, resume=True, log=lambda _: None).run()["nodes"] == 1
 
 
 def test_baselines_take_the_auto_runs_sequence(tmp_path):

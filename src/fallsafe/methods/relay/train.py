@@ -96,8 +96,13 @@ class RelayTraining:
                 saved = json.loads(state.read_text())
             except json.JSONDecodeError as err:
                 raise FallsafeError(f"checkpoint '{state}' is corrupt ({err})") from None
+            # More nodes may be allowed on a resume: a chain that ran out of them goes on.
             require_same_config(
-                state, saved.get("config"), config, before_added=SETTINGS_BEFORE_ADDED
+                state,
+                saved.get("config"),
+                config,
+                budget="max_nodes",
+                before_added=SETTINGS_BEFORE_ADDED,
             )
             self.graph = RelayGraph.load(self.out / "graph")
             self.curve, self.samples = saved["curve"], saved["samples"]
@@ -351,6 +356,8 @@ class RelayTraining:
                 if k < len(done_here):  # resumed: this node exists already
                     parent = done_here[k]
                     k += 1
+                    if k == len(done_here) and starts is None and self._solved():
+                        break  # the chain had succeeded: more nodes allowed add none
                     continue
                 if starts is not None:
                     if k >= len(planned):
@@ -371,6 +378,10 @@ class RelayTraining:
                 )
                 if starts is None and (result["success_rate"] >= c.success_target or at_task_start):
                     break
+
+    def _solved(self) -> bool:
+        """The graph so far succeeds from the task's start (its last measurement)."""
+        return bool(self.curve) and self.curve[-1]["success_rate"] >= self.config.success_target
 
     def discover(self, parent: int, target: np.ndarray, scale: np.ndarray) -> Gaussian | None:
         c, task = self.config, self.probe
