@@ -230,7 +230,8 @@ class _GymnasiumRelay(RelayStartMixin):
         subtasks: at rest with the torso tipped back ever further (-0.05, -0.5, -1 rad),
         then lying on the back (each start is lifted clear of the floor when drawn)."""
         self.strict_get_up = strict_get_up
-        self._setup_relay(_lying(self.init_qpos, self.model.nv), 0.02, 0.005, start)
+        lying = _lying(self.init_qpos, self.model.nv)
+        self._setup_relay(lying, 0.02, 0.005, start)
         size = len(self.task_start.mean)
         tipped = []
         for pitch in (-0.05, -0.5, -1.0):
@@ -239,8 +240,7 @@ class _GymnasiumRelay(RelayStartMixin):
             std = np.full(size, 0.005)
             std[1] = 0.05
             tipped.append(Gaussian(mean, std))
-        lying = Gaussian(_lying(self.init_qpos, self.model.nv), np.full(size, 0.02))
-        self.subtasks = (*tipped, lying)
+        self.subtasks = (*tipped, Gaussian(lying, np.full(size, 0.02)))
 
     def standing(self) -> np.ndarray:
         """The relay state of gymnasium's own start: standing at rest."""

@@ -24,6 +24,23 @@ TINY = dict(
 )
 
 
+def _run_killed(monkeypatch, config, out, method: str, killed) -> None:
+    """Run `config` into `out` with RelayTraining.`method` raising KeyboardInterrupt after
+    a call where `killed(self)` holds (a run killed there), then restore the method."""
+    real = getattr(RelayTraining, method)
+
+    def wrapped(self, *args, **kwargs):
+        result = real(self, *args, **kwargs)
+        if killed(self):
+            raise KeyboardInterrupt
+        return result
+
+    monkeypatch.setattr(RelayTraining, method, wrapped)
+    with pytest.raises(KeyboardInterrupt):
+        RelayTraining(config, out, log=lambda _: None).run()
+    monkeypatch.setattr(RelayTraining, method, real)
+
+
 def test_auto_grows_a_chain_toward_the_task_start_and_resumes(tmp_path):
     """Two nodes: the root from the easy start, a child from the start that discovery
     found in the root's good zone; the graph, thresholds and zones are saved after each
@@ -62,19 +79,8 @@ def test_auto_killed_after_two_nodes_resumes_with_the_third(tmp_path, monkeypatc
     the third node is node 1's child and the samples carry on from the checkpoint."""
     config = RelayConfig(**dict(TINY, max_nodes=3))
     out = tmp_path / "auto"
-    real = RelayTraining.add
-
-    def killed_after_two(self, node, relay):
-        result = real(self, node, relay)
-        if len(self.graph.nodes) == 2:
-            raise KeyboardInterrupt
-        return result
-
-    monkeypatch.setattr(RelayTraining, "add", killed_after_two)
-    with pytest.raises(KeyboardInterrupt):
-        RelayTraining(config, out, log=lambda _: None).run()
+    _run_killed(monkeypatch, config, out, "add", lambda run: len(run.graph.nodes) == 2)
     before = json.loads((out / "checkpoint.json").read_text())
-    monkeypatch.setattr(RelayTraining, "add", real)
     manifest = RelayTraining(config, out, resume=True, log=lambda _: None).run()
     graph = RelayGraph.load(out / "graph")
     assert [n.parent for n in graph.nodes] == [None, 0, 1]
@@ -89,22 +95,13 @@ def test_a_node_killed_between_rounds_resumes_after_them(tmp_path, monkeypatch):
     config = RelayConfig(**dict(TINY, max_nodes=1, node_rounds=3))
     out = tmp_path / "auto"
     monkeypatch.setattr(RelayTraining, "node_success_rate", lambda *_: 0.0)
-    real = RelayTraining._save_node_in_training
-
-    def killed_after_one_round(self, *args):
-        real(self, *args)
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(RelayTraining, "_save_node_in_training", killed_after_one_round)
-    with pytest.raises(KeyboardInterrupt):
-        RelayTraining(config, out, log=lambda _: None).run()
+    _run_killed(monkeypatch, config, out, "_save_node_in_training", lambda run: True)
     assert (out / NODE_IN_TRAINING / "model.zip").is_file()
     # The start the node was training from wins over the one the resumed run would give.
     state_path = out / NODE_IN_TRAINING / "state.json"
     state = json.loads(state_path.read_text())
     state["start"]["mean"][0] += 0.1
     state_path.write_text(json.dumps(state))
-    monkeypatch.setattr(RelayTraining, "_save_node_in_training", real)
     learned = []
     real_learn = PPO.learn
 
@@ -175,18 +172,8 @@ def test_one_resumes_after_the_quarters_it_finished(tmp_path, monkeypatch):
     RelayTraining(RelayConfig(**dict(TINY, max_nodes=1)), auto, log=lambda _: None).run()
     config = RelayConfig(method="one", sequence_from=str(auto), **dict(TINY, max_nodes=1))
     out = tmp_path / "one"
-    real = RelayTraining.checkpoint
-
-    def killed_after_two(self):
-        real(self)
-        if len(self.curve) == 2:
-            raise KeyboardInterrupt
-
-    monkeypatch.setattr(RelayTraining, "checkpoint", killed_after_two)
-    with pytest.raises(KeyboardInterrupt):
-        RelayTraining(config, out, log=lambda _: None).run()
+    _run_killed(monkeypatch, config, out, "checkpoint", lambda run: len(run.curve) == 2)
     before = json.loads((out / "checkpoint.json").read_text())
-    monkeypatch.setattr(RelayTraining, "checkpoint", real)
     manifest = RelayTraining(config, out, resume=True, log=lambda _: None).run()
     curve = json.loads((out / "curve.json").read_text())
     assert len(curve) == 4 and curve[:2] == before["curve"]

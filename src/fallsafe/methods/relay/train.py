@@ -191,14 +191,14 @@ class RelayTraining:
                 self.log(f"node {index}: {trained} steps, {rate:.0%} from its start")
                 finished = rate >= c.node_success
             state = NodeInTraining(
-                index,
-                start,
-                trained,
-                round_,
-                finished,
-                self.samples,
-                self.wall_time(),
-                return_statistics(env),
+                node=index,
+                start=start,
+                trained=trained,
+                rounds=round_,
+                finished=finished,
+                samples=self.samples,
+                wall_time_s=self.wall_time(),
+                return_rms=return_statistics(env),
             )
             self._save_node_in_training(state, model)
         self.samples += trained
