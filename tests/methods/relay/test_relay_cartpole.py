@@ -47,7 +47,8 @@ def test_auto_grows_a_chain_toward_the_task_start_and_resumes(tmp_path):
     node, a checkpoint refuses another config and a fresh run over it."""
     out = tmp_path / "auto"
     config = RelayConfig(**TINY)
-    manifest = RelayTraining(config, out, log=lambda _: None).run()
+    training = RelayTraining(config, out, log=lambda _: None)
+    manifest = training.run()
     graph = RelayGraph.load(out / "graph")
     assert manifest["nodes"] == 2 == len(graph.nodes)
     root, child = graph.nodes
@@ -57,6 +58,9 @@ def test_auto_grows_a_chain_toward_the_task_start_and_resumes(tmp_path):
     reach = np.abs(child.start.mean - root.start.mean) / root.zone_std
     assert reach.max() <= root.zone_radius + 0.5
     assert all(n.threshold is not None and n.zone_std is not None for n in graph.nodes)
+    # The reward normaliser's return spread, saved with the node (the bonus's units).
+    scales = [n.return_scale for n in training.graph.nodes]
+    assert [n.return_scale for n in graph.nodes] == scales and 1.0 not in scales
     curve = json.loads((out / "curve.json").read_text())
     assert [row["nodes"] for row in curve] == [1, 2]
     assert curve[-1]["samples"] == manifest["steps"] > 2 * 512  # threshold rollouts count

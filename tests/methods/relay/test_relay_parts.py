@@ -1,3 +1,4 @@
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch
@@ -5,8 +6,10 @@ import torch
 from fallsafe.errors import FallsafeError
 from fallsafe.methods.relay import RelayConfig, RelayController, RelayGraph, RelayNode
 from fallsafe.methods.relay.discovery import next_node_mean
+from fallsafe.methods.relay.objective import RelayObjective
 from fallsafe.methods.relay.threshold import Threshold, fit_threshold, label_states
 from fallsafe.methods.relay.train import samples_to_reach
+from fallsafe.tasks import CARTPOLE_SWINGUP
 from fallsafe.tasks.relay import Gaussian
 
 
@@ -213,3 +216,22 @@ def test_samples_to_reach_reads_the_first_row_at_the_level():
     assert samples_to_reach(curve, "mean_return", 60.0) == 250
     assert samples_to_reach(curve, "success_rate", 1.0) == 400
     assert samples_to_reach(curve, "mean_return", 81.0) is None
+
+
+@pytest.mark.parametrize("reward_units, bonus", [(True, 30 * 2.0 * 50.0), (False, 30 * 2.0)])
+def test_relay_bonus_is_alpha_times_the_parents_value_in_reward_units(reward_units, bonus):
+    """A step into the parent's good zone ends the episode with alpha V_parent added, V
+    scaled back to the task's reward units by the parent's return scale (or, for earlier
+    runs, left in the critic's normalised units)."""
+    task = gym.make(CARTPOLE_SWINGUP)
+    parent = _Node(0, None, lambda o: 2.0, threshold=1.0)
+    parent.return_scale = 50.0
+    outside = _Node(0, None, lambda o: 0.5, threshold=1.0)
+    rewards = []
+    for node in (parent, outside):
+        env = RelayObjective(task, node, alpha=30.0, reward_units=reward_units)
+        env.reset(seed=0)
+        _, reward, terminated, _, info = env.step(np.zeros(1, dtype=np.float32))
+        rewards.append(reward)
+        assert terminated == info.get("handed_over", False) == (node is parent)
+    assert rewards[0] - rewards[1] == pytest.approx(bonus, rel=1e-3)

@@ -50,6 +50,11 @@ class RelayConfig(BaseModel):
     zone_radius: float = Field(
         3.0, gt=0, description="a good zone's reach from its node's start, in its spreads"
     )
+    relay_bonus: Literal["reward_units", "normalised"] = Field(
+        "reward_units",
+        description="alpha times the parent's value in the task's reward units, or in its "
+        "critic's normalised units (runs made before the units were fixed)",
+    )
     n_envs: int = Field(8, ge=1, le=256)
     n_steps: int = Field(256, ge=8)
     minibatch: int = Field(256, ge=8)

@@ -49,6 +49,10 @@ class RelayNode:
     chain: int = 0
     zone_std: np.ndarray | None = None  # the zone's per-coordinate scale (see the docstring)
     zone_radius: float = 3.0
+    # Task reward per unit of the critic's value: the critic learnt returns divided by the
+    # reward normaliser's spread (VecNormalize), this spread when training ended; 1 once
+    # V is refit by regression on raw returns.
+    return_scale: float = 1.0
 
     def distance(self, obs: np.ndarray) -> float:
         """How far `obs` (the relay state) lies from the node's start, in zone spreads (the
@@ -71,6 +75,10 @@ class RelayNode:
     def value(self, obs: np.ndarray) -> float:
         with torch.no_grad():
             return float(value_of_observations(self.model, torch.as_tensor(obs[None]))[0])
+
+    def value_in_reward_units(self, obs: np.ndarray) -> float:
+        """V(obs) in the task's reward units (the relay bonus's unit)."""
+        return self.value(obs) * self.return_scale
 
     def margin(self, obs: np.ndarray) -> float:
         t = self.threshold
@@ -103,6 +111,7 @@ class RelayGraph:
                         "samples": n.samples,
                         "zone_std": None if n.zone_std is None else n.zone_std.tolist(),
                         "zone_radius": n.zone_radius,
+                        "return_scale": n.return_scale,
                         "threshold": n.threshold.to_json() if n.threshold else None,
                         "threshold_before_refit": n.threshold_before_refit.to_json()
                         if n.threshold_before_refit
@@ -143,6 +152,7 @@ class RelayGraph:
                     row.get("chain", 0),
                     None if row.get("zone_std") is None else np.array(row["zone_std"]),
                     row.get("zone_radius", 3.0),
+                    row.get("return_scale", 1.0),
                 )
             )
         return cls(data["task"], nodes)

@@ -50,8 +50,13 @@ from fallsafe.methods.relay.values import refit_value, value_of_observations, va
 from fallsafe.tasks.relay import Gaussian, RelayStartMixin
 
 # How runs behaved before these settings existed: the Gini tree, no widening, one round
-# of training per node.
-SETTINGS_BEFORE_ADDED = {"threshold_rule": "gini", "threshold_widening": 1.0, "node_rounds": 1}
+# of training per node, the bonus in normalised value units.
+SETTINGS_BEFORE_ADDED = {
+    "threshold_rule": "gini",
+    "threshold_widening": 1.0,
+    "node_rounds": 1,
+    "relay_bonus": "normalised",
+}
 
 
 def make_task(task: str, start: Gaussian | None = None) -> gym.Env:
@@ -119,10 +124,7 @@ class RelayTraining:
 
         def make():
             env = make_task(c.task, start)
-            if parent is not None:
-                node = self.graph.nodes[parent]
-                env = RelayObjective(env, node, c.alpha, relay)
-            return env
+            return env if parent is None else self.relay_objective(env, parent, relay)
 
         envs = BatchedVecEnv(
             [make for _ in range(c.n_envs)], seed=seed, max_episode_steps=self._episode_steps()
@@ -132,6 +134,12 @@ class RelayTraining:
         # (30 times a raw value is thousands, which SB3's clipped value updates learn far
         # too slowly). Each node's value, threshold and handover test share that scale.
         return VecNormalize(envs, norm_obs=False, norm_reward=True, gamma=c.gamma)
+
+    def relay_objective(self, env: gym.Env, parent: int, relay: bool) -> RelayObjective:
+        """`env` ending, rewarded, in node `parent`'s good zone (module objective)."""
+        c = self.config
+        reward_units = c.relay_bonus == "reward_units"
+        return RelayObjective(env, self.graph.nodes[parent], c.alpha, relay, reward_units)
 
     def _episode_steps(self) -> int:
         spec = gym.spec(self.config.task)
@@ -204,7 +212,13 @@ class RelayTraining:
         self.samples += trained
         # The zone's scale comes with the threshold (compute_threshold).
         return RelayNode(
-            start, parent, model, samples=trained, chain=chain, zone_radius=c.zone_radius
+            start,
+            parent,
+            model,
+            samples=trained,
+            chain=chain,
+            zone_radius=c.zone_radius,
+            return_scale=float(np.sqrt(env.ret_rms.var + env.epsilon)),
         )
 
     def _save_node_in_training(self, state: NodeInTraining, model: PPO) -> None:
@@ -219,7 +233,7 @@ class RelayTraining:
         c = self.config
         env = make_task(c.task, start)
         if parent is not None:
-            env = RelayObjective(env, self.graph.nodes[parent], c.alpha, relay)
+            env = self.relay_objective(env, parent, relay)
         act = lambda obs: model.predict(obs, deterministic=True)[0]  # noqa: E731
         result = run_episodes(env, act, c.node_check_episodes, int(self.rng.integers(2**31)))
         self.samples += result["steps"]
@@ -248,6 +262,7 @@ class RelayTraining:
         if c.refit_value:
             node.threshold_before_refit = node.threshold
             refit_value(node.model, self.probe, states, discounted)
+            node.return_scale = 1.0  # regressed on raw returns
             node.threshold = fit_threshold(
                 values(node.model, self.probe, states), good, c.threshold_rule, factor
             )
@@ -266,8 +281,7 @@ class RelayTraining:
         )
         env = make_task(c.task)
         if node.parent is not None:
-            parent = self.graph.nodes[node.parent]
-            env = RelayObjective(env, parent, c.alpha, relay)
+            env = self.relay_objective(env, node.parent, relay)
         returns, discounted, failed = [], [], []
         for s in states:
             env.unwrapped.start = Gaussian(s, np.zeros_like(s))
