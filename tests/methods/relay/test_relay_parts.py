@@ -7,7 +7,12 @@ from fallsafe.errors import FallsafeError
 from fallsafe.methods.relay import RelayConfig, RelayController, RelayGraph, RelayNode
 from fallsafe.methods.relay.discovery import next_node_mean
 from fallsafe.methods.relay.objective import RelayObjective
-from fallsafe.methods.relay.threshold import Threshold, fit_threshold, label_states
+from fallsafe.methods.relay.threshold import (
+    Threshold,
+    fit_threshold,
+    label_states,
+    rollout_failed,
+)
 from fallsafe.methods.relay.train import samples_to_reach
 from fallsafe.tasks import CARTPOLE_SWINGUP
 from fallsafe.tasks.relay import Gaussian
@@ -58,6 +63,21 @@ def test_labels_beat_the_mean_return_of_rollouts_that_did_not_fail():
     assert label_states(returns, failed, margin=0.0).tolist() == [True, False, False, False, False]
     assert label_states(returns, failed, margin=1.0).tolist() == [True, True, False, False, False]
     assert not label_states(returns, np.ones(5, bool)).any()
+
+
+def test_a_childs_time_outs_fail_so_only_its_handovers_are_good():
+    """A child's returns split into handovers (the bonus: thousands) and time-outs (near
+    0); counted unfailed, the time-outs widen the spread until every state is good."""
+    returns = np.array([6400.0, 6300.0, 6500.0, 6200.0, 6450.0, 6350.0, 0.0, 1.0, -2.0])
+    handed_over = np.arange(9) < 6
+    terminated = handed_over  # the time-outs were truncated, not terminated
+    pairs = list(zip(terminated, handed_over, strict=True))
+    as_child = np.array([rollout_failed(t, h, True) for t, h in pairs])
+    assert label_states(returns, as_child).tolist() == handed_over.tolist()
+    early_end = np.array([t and not h for t, h in pairs])
+    assert label_states(returns, early_end).all()
+    # A root's rollout fails only when it ends early.
+    assert rollout_failed(True, False, False) and not rollout_failed(False, False, False)
 
 
 def test_discovery_respects_threshold_and_constraint_and_moves_toward_the_target():

@@ -75,6 +75,11 @@ class RelayConfig(BaseModel):
     good_margin: float = Field(
         2.0, ge=0, description="std below the mean return still good (0: the thesis's rule)"
     )
+    child_failure: Literal["no_handover", "early_end"] = Field(
+        "no_handover",
+        description="a child's threshold rollout fails when it does not hand over (a "
+        "time-out included), or only when it ends early (runs made before)",
+    )
     refit_value: bool = Field(
         False, description="refit V by regression on the threshold rollouts' returns"
     )

@@ -3,9 +3,14 @@
 States are drawn from the node's distribution with 1.5 times its covariance (wider while
 every drawn state is good; see `RelayTraining.compute_threshold`) and rolled out
 with the node's policy (on the node's own objective, handovers included). A state is good
-when its rollout did not fail (end early) and its return beats the mean return of the
-rollouts that did not fail, less `margin` of their standard deviation; a depth-1
-decision tree on V(s) separates good from bad, and its split is the threshold.
+when its rollout did not fail and its return beats the mean return of the rollouts that
+did not fail, less `margin` of their standard deviation; a depth-1 decision tree on V(s)
+separates good from bad, and its split is the threshold. A root's rollout fails when it
+ends early; a relaying child's when it ends without handing over, a time-out included
+(`rollout_failed`): with the bonus in reward units a child's returns split into
+handovers (thousands) and the rest (near 0), and with time-outs kept the margin below
+their mean took in every state (a hopper child that handed over from 70% of its start
+got a threshold below all 100 drawn states).
 
 Which tree: scikit-learn's (`rule="gini"`) splits by Gini impurity, and with few bad
 states it cuts off many good ones: a cart-pole root with 99 good states and 1 bad one in
@@ -49,6 +54,12 @@ class Threshold:
             "value_spread": self.value_spread,
             "sampling_factor": self.sampling_factor,
         }
+
+
+def rollout_failed(terminated: bool, handed_over: bool, child: bool) -> bool:
+    """Whether a threshold rollout failed: for a relaying child, not handing over; for a
+    root (or a child without the relay objective), ending early."""
+    return not handed_over if child else terminated
 
 
 def label_states(returns: np.ndarray, failed: np.ndarray, margin: float = 2.0) -> np.ndarray:

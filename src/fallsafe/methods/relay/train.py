@@ -45,17 +45,23 @@ from fallsafe.methods.relay.config import RelayConfig
 from fallsafe.methods.relay.discovery import next_node_mean
 from fallsafe.methods.relay.graph import RelayGraph, RelayNode, run_episodes
 from fallsafe.methods.relay.objective import RelayObjective
-from fallsafe.methods.relay.threshold import THRESHOLD_DRAW, fit_threshold, label_states
+from fallsafe.methods.relay.threshold import (
+    THRESHOLD_DRAW,
+    fit_threshold,
+    label_states,
+    rollout_failed,
+)
 from fallsafe.methods.relay.values import refit_value, value_of_observations, values
 from fallsafe.tasks.relay import Gaussian, RelayStartMixin
 
 # How runs behaved before these settings existed: the Gini tree, no widening, one round
-# of training per node, the bonus in normalised value units.
+# of training per node, the bonus in normalised value units, a child's time-out not failed.
 SETTINGS_BEFORE_ADDED = {
     "threshold_rule": "gini",
     "threshold_widening": 1.0,
     "node_rounds": 1,
     "relay_bonus": "normalised",
+    "child_failure": "early_end",
 }
 
 
@@ -280,6 +286,7 @@ class RelayTraining:
             ]
         )
         env = make_task(c.task)
+        child = node.parent is not None and relay
         if node.parent is not None:
             env = self.relay_objective(env, node.parent, relay)
         returns, discounted, failed = [], [], []
@@ -297,7 +304,11 @@ class RelayTraining:
             self.samples += k
             returns.append(total)
             discounted.append(disc)
-            failed.append(terminated and not info.get("handed_over", False))
+            handed_over = info.get("handed_over", False)
+            if c.child_failure == "no_handover":
+                failed.append(rollout_failed(terminated, handed_over, child))
+            else:  # runs made before: a child's time-out did not fail
+                failed.append(terminated and not handed_over)
         return states, np.array(returns), np.array(discounted), np.array(failed)
 
     def evaluate(self) -> dict[str, float]:
