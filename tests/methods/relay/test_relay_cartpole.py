@@ -8,6 +8,7 @@ from stable_baselines3 import PPO
 from fallsafe.errors import FallsafeError
 from fallsafe.methods.relay import RelayConfig, RelayGraph, RelayTraining
 from fallsafe.methods.relay.checkpoint import FOLDER as NODE_IN_TRAINING
+from fallsafe.methods.relay.checkpoint import NodeInTraining
 from fallsafe.tasks.relay import Gaussian
 
 TINY = dict(
@@ -244,6 +245,37 @@ def test_a_node_trains_until_it_solves_its_start(tmp_path, monkeypatch, rates, r
     (root,) = RelayGraph.load(tmp_path / "r" / "graph").nodes
     assert root.samples == trained * 512
     assert len(list(checks)) == len(rates) - min(trained, rounds - 1)
+
+
+def test_a_child_out_of_reach_of_its_start_retries_halfway_to_its_parent(tmp_path, monkeypatch):
+    """AUTO's child solving under half of node_success moves its start halfway back to its
+    parent's and trains again, warm-started (killed after its first retry's round, the
+    resumed run keeps the retry and the start); the root has no retries."""
+    rates = iter([0.0, 0.3, 0.9])  # the child's checks: out of reach twice, then solved
+    monkeypatch.setattr(RelayTraining, "node_success_rate", lambda *_: next(rates))
+    discovered = []
+    real_discover = RelayTraining.discover
+    monkeypatch.setattr(
+        RelayTraining,
+        "discover",
+        lambda self, *a: discovered.append(real_discover(self, *a)) or discovered[-1],
+    )
+    config = RelayConfig(**dict(TINY, node_retries=2, node_success=0.8))
+    out = tmp_path / "auto"
+
+    def after_first_retry(run) -> bool:
+        saved = NodeInTraining.load(run.out, 1)
+        return saved is not None and saved.retries == 1
+
+    _run_killed(monkeypatch, config, out, "_save_node_in_training", after_first_retry)
+    RelayTraining(config, out, resume=True, log=lambda _: None).run()
+    root, child = RelayGraph.load(out / "graph").nodes
+    assert root.samples == 512 and child.samples == 3 * 512
+    assert next(rates, None) is None
+    # Two moves halfway: a quarter of the way (before the unit circle's projection).
+    moved = np.linalg.norm(child.start.mean - root.start.mean)
+    first = np.linalg.norm(discovered[0].mean - root.start.mean)
+    assert 0 < moved < 0.4 * first
 
 
 def test_node_success_counts_handovers_and_its_steps(tmp_path):

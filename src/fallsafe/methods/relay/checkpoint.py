@@ -31,6 +31,8 @@ class NodeInTraining:
     samples: int  # the run's samples, with this node's checks so far
     wall_time_s: float  # the run's
     return_rms: dict[str, Any]  # the reward normaliser's running return statistics
+    retries: int = 0  # times its start moved back toward its parent's
+    success_rate: float | None = None  # its last check from its start
 
     def save(self, out: Path, model: PPO) -> None:
         folder = out / FOLDER

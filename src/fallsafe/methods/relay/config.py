@@ -36,6 +36,12 @@ class RelayConfig(BaseModel):
         description="stop training a node once this share of episodes from its start succeed "
         "(the root: the task's success; a child: reaching its parent's good zone)",
     )
+    node_retries: int = Field(
+        2,
+        ge=0,
+        description="auto: a child solving under half of node_success after its rounds "
+        "moves its start halfway back to its parent's and trains again, this many times",
+    )
     node_check_episodes: int = Field(10, ge=1, description="episodes of that check")
     max_nodes: int = Field(10, ge=1, le=20)
     chains: int = Field(1, ge=1, le=2, description="auto: chains from either side of the goal")

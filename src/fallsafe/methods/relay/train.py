@@ -55,13 +55,15 @@ from fallsafe.methods.relay.values import refit_value, value_of_observations, va
 from fallsafe.tasks.relay import Gaussian, RelayStartMixin
 
 # How runs behaved before these settings existed: the Gini tree, no widening, one round
-# of training per node, the bonus in normalised value units, a child's time-out not failed.
+# of training per node, the bonus in normalised value units, a child's time-out not failed,
+# no retries.
 SETTINGS_BEFORE_ADDED = {
     "threshold_rule": "gini",
     "threshold_widening": 1.0,
     "node_rounds": 1,
     "relay_bonus": "normalised",
     "child_failure": "early_end",
+    "node_retries": 0,
 }
 
 
@@ -174,10 +176,17 @@ class RelayTraining:
         relay: bool,
         chain: int,
         steps: int | None = None,
+        retry: bool = False,
     ) -> RelayNode:
         """A node's policy: `steps` PPO steps if given (NR: as many as AUTO's node), else
         steps_per_node at a time until node_success of node_check_episodes from `start`
         succeed (a child: reach the parent's good zone), at most node_rounds times.
+
+        With `retry` (AUTO's children), a node that solves less than half of node_success
+        after its rounds was given a start beyond its reach: its start moves halfway back
+        to its parent's and it trains its rounds again, warm-started, up to node_retries
+        times (on the hopper get-up, nodes from starts 0.06-0.1 of the box further than
+        their parent's succeeded 0% after 600k steps, and the chain went on from them).
 
         The node in training is saved after every round (`node_in_training/`); a resumed
         run goes on from there, with the start it was training from."""
@@ -187,34 +196,49 @@ class RelayTraining:
         env = self.node_env(saved.start if saved else start, parent, relay, c.seed + 101 * index)
         if saved is None:
             model, trained, rounds_done, finished = self.new_model(env), 0, 0, False
+            retries, rate = 0, None
         else:
             start, model = saved.start, saved.policy(self.out, env)
             trained, rounds_done, finished = saved.trained, saved.rounds, saved.finished
+            retries, rate = saved.retries, saved.success_rate
             self.samples = saved.samples
             self.wall_before += saved.wall_time_s - self.wall_time()
             self.log(f"node {index}: resuming after {trained} steps")
+        retry = retry and parent is not None and c.node_retries > 0
         rounds = -(-steps // c.steps_per_node) if steps else c.node_rounds
-        for round_ in range(rounds_done + 1, rounds + 1):
-            if finished:
+        while True:
+            for round_ in range(rounds_done + 1, rounds + 1):
+                if finished:
+                    break
+                chunk = min(c.steps_per_node, steps - trained) if steps else c.steps_per_node
+                model.learn(chunk, reset_num_timesteps=False)
+                trained += chunk
+                if not steps and (round_ < rounds or retry):  # the last: whether to retry
+                    rate = self.node_success_rate(model, start, parent, relay)
+                    self.log(f"node {index}: {trained} steps, {rate:.0%} from its start")
+                    finished = rate >= c.node_success
+                state = NodeInTraining(
+                    node=index,
+                    start=start,
+                    trained=trained,
+                    rounds=round_,
+                    finished=finished,
+                    samples=self.samples,
+                    wall_time_s=self.wall_time(),
+                    return_rms=return_statistics(env),
+                    retries=retries,
+                    success_rate=rate,
+                )
+                self._save_node_in_training(state, model)
+            within_reach = finished or rate is None or rate >= c.node_success / 2
+            if not retry or within_reach or retries >= c.node_retries:
                 break
-            chunk = min(c.steps_per_node, steps - trained) if steps else c.steps_per_node
-            model.learn(chunk, reset_num_timesteps=False)
-            trained += chunk
-            if not steps and round_ < rounds:
-                rate = self.node_success_rate(model, start, parent, relay)
-                self.log(f"node {index}: {trained} steps, {rate:.0%} from its start")
-                finished = rate >= c.node_success
-            state = NodeInTraining(
-                node=index,
-                start=start,
-                trained=trained,
-                rounds=round_,
-                finished=finished,
-                samples=self.samples,
-                wall_time_s=self.wall_time(),
-                return_rms=return_statistics(env),
-            )
-            self._save_node_in_training(state, model)
+            home = self.graph.nodes[parent].start.mean
+            start = Gaussian(self.probe.project((start.mean + home) / 2), start.std)
+            retries, rounds_done = retries + 1, 0
+            for e in env.venv.envs:
+                e.unwrapped.start = start
+            self.log(f"node {index}: {rate:.0%} from its start; retried halfway to its parent's")
         self.samples += trained
         # The zone's scale comes with the threshold (compute_threshold).
         return RelayNode(
@@ -394,7 +418,9 @@ class RelayTraining:
                     start = self.discover(parent, target, scale)
                     if start is None:  # merged into another chain's node
                         break
-                node = self.train_node(start, parent, relay, chain, steps=steps and steps[k])
+                node = self.train_node(
+                    start, parent, relay, chain, steps=steps and steps[k], retry=starts is None
+                )
                 start = node.start  # a resumed node's own
                 result = self.add(node, relay)
                 parent, k = len(self.graph.nodes) - 1, k + 1
