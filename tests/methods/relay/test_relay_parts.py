@@ -255,3 +255,33 @@ def test_relay_bonus_is_alpha_times_the_parents_value_in_reward_units(reward_uni
         rewards.append(reward)
         assert terminated == info.get("handed_over", False) == (node is parent)
     assert rewards[0] - rewards[1] == pytest.approx(bonus, rel=1e-3)
+
+
+@pytest.mark.parametrize("handover_at_start", [True, False])
+def test_an_episode_starting_in_the_parents_zone_hands_over_at_its_first_step(
+    handover_at_start,
+):
+    """As execution hands a start in the parent's zone over before the child acts, the
+    child's first step ends there with the bonus valued at the start, whatever the
+    action; only that start is in the zone here, so without it the episode goes on."""
+    env = gym.make(CARTPOLE_SWINGUP)
+    start = {}
+    parent = _Node(0, None, lambda o: 2.0 if np.allclose(o, start["obs"]) else 0.0, 1.0)
+    parent.return_scale = 50.0
+    relay = RelayObjective(env, parent, alpha=30.0, handover_at_start=handover_at_start)
+    real_reset = relay.env.reset
+
+    def reset(**kwargs):
+        obs, info = real_reset(**kwargs)
+        start["obs"] = obs
+        return obs, info
+
+    relay.env.reset = reset
+    relay.reset(seed=0)
+    _, reward, terminated, _, info = relay.step(np.ones(1, dtype=np.float32))
+    assert terminated == info.get("handed_over", False) == handover_at_start
+    assert (reward > 30 * 2.0 * 50.0 - 10) == handover_at_start
+    if handover_at_start:  # the next episode's start is checked afresh
+        parent.value_fn = lambda o: 0.0
+        relay.reset(seed=1)
+        assert not relay.step(np.ones(1, dtype=np.float32))[2]

@@ -61,6 +61,11 @@ class RelayConfig(BaseModel):
         description="alpha times the parent's value in the task's reward units, or in its "
         "critic's normalised units (runs made before the units were fixed)",
     )
+    handover_at_start: bool = Field(
+        True,
+        description="a child's episode starting in its parent's good zone hands over at "
+        "its first step, as execution does (False: runs made before)",
+    )
     n_envs: int = Field(8, ge=1, le=256)
     n_steps: int = Field(256, ge=8)
     minibatch: int = Field(256, ge=8)

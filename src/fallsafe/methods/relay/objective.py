@@ -12,6 +12,12 @@ root's normalised value at standing was 2.25 where its return is 226, so a bonus
 times the normalised value was worth less than the parent's own return, and children
 learnt to stand up and fall outside the parent's zone (150 raw) rather than hand over.
 `reward_units=False` keeps that earlier bonus (runs made before the units were fixed).
+
+An episode that starts in the parent's good zone hands over at its first step, whatever
+the action, with the bonus valued at the start (`handover_at_start`): execution hands such
+a state to the parent before the child acts. Without it, a hopper child whose start lay
+inside its parent's zone (a tipped-back pose at rest, which the body leaves within a
+step) left the zone with its first action and succeeded 0% after 1.5M steps.
 """
 
 from __future__ import annotations
@@ -29,24 +35,37 @@ class RelayObjective(gym.Wrapper):
         alpha: float = 30.0,
         relay: bool = True,
         reward_units: bool = True,
+        handover_at_start: bool = True,
     ):
         """`parent`: the parent's RelayNode (its model, threshold, zone and return scale)."""
         super().__init__(env)
         self.parent, self.alpha, self.relay = parent, alpha, relay
-        self.reward_units = reward_units
+        self.reward_units, self.handover_at_start = reward_units, handover_at_start
+        self._start_in_zone: Any = None  # the start's observation, when in the zone
+
+    def reset(self, **kwargs) -> tuple[Any, dict]:
+        obs, info = self.env.reset(**kwargs)
+        in_zone = self.relay and self.handover_at_start and self.parent.in_good_zone(obs)
+        self._start_in_zone = obs if in_zone else None
+        return obs, info
 
     def step(self, action) -> tuple[Any, float, bool, bool, dict]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        if self.relay and not terminated and self.parent.in_good_zone(obs):
-            value = (
-                self.parent.value_in_reward_units(obs)
-                if self.reward_units
-                else self.parent.value(obs)
-            )
-            reward += self.alpha * value
+        handover = None
+        if self._start_in_zone is not None:
+            handover, self._start_in_zone = self._start_in_zone, None
+        elif self.relay and not terminated and self.parent.in_good_zone(obs):
+            handover = obs
+        if handover is not None:
+            reward += self.alpha * self._bonus_value(handover)
             terminated = True
             info["handed_over"] = True
         return obs, reward, terminated, truncated, info
+
+    def _bonus_value(self, obs) -> float:
+        if self.reward_units:
+            return self.parent.value_in_reward_units(obs)
+        return self.parent.value(obs)
 
     # The relay task's interface passes through to the env.
     def __getattr__(self, name: str):

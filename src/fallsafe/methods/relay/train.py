@@ -56,7 +56,7 @@ from fallsafe.tasks.relay import Gaussian, RelayStartMixin
 
 # How runs behaved before these settings existed: the Gini tree, no widening, one round
 # of training per node, the bonus in normalised value units, a child's time-out not failed,
-# no retries.
+# no retries, no handover at an episode's first step.
 SETTINGS_BEFORE_ADDED = {
     "threshold_rule": "gini",
     "threshold_widening": 1.0,
@@ -64,6 +64,7 @@ SETTINGS_BEFORE_ADDED = {
     "relay_bonus": "normalised",
     "child_failure": "early_end",
     "node_retries": 0,
+    "handover_at_start": False,
 }
 
 
@@ -147,7 +148,8 @@ class RelayTraining:
         """`env` ending, rewarded, in node `parent`'s good zone (module objective)."""
         c = self.config
         reward_units = c.relay_bonus == "reward_units"
-        return RelayObjective(env, self.graph.nodes[parent], c.alpha, relay, reward_units)
+        node = self.graph.nodes[parent]
+        return RelayObjective(env, node, c.alpha, relay, reward_units, c.handover_at_start)
 
     def _episode_steps(self) -> int:
         spec = gym.spec(self.config.task)
