@@ -26,7 +26,7 @@ def test_shipped_cartpole_graph_swings_up_and_balances_from_hanging():
 def test_two_nodes_of_the_shipped_graph_succeed_from_more_starts_than_the_root_alone():
     """The shipped cart-pole graph's root and first child, as a two-node graph, solve more
     of the 20 starts drawn from the child's distribution (the pole about 20 deg off and
-    moving) than the root's policy alone (measured: 17 against 11)."""
+    moving) than the root's policy alone (measured: 20 against 11)."""
     graph = RelayGraph.load(shipped("relay/cartpole-auto"))
     root, child = graph.nodes[:2]
     env = make_task(graph.task, child.start)
