@@ -57,9 +57,10 @@ class Threshold:
 
 
 def rollout_failed(terminated: bool, handed_over: bool, child: bool) -> bool:
-    """Whether a threshold rollout failed: for a relaying child, not handing over; for a
-    root (or a child without the relay objective), ending early."""
-    return not handed_over if child else terminated
+    """Whether a threshold rollout failed: for a relaying child, not handing over; else
+    ending early other than by a handover (a root, a child without the relay objective,
+    or a child under the earlier rule, `child_failure: early_end`)."""
+    return not handed_over if child else terminated and not handed_over
 
 
 def label_states(returns: np.ndarray, failed: np.ndarray, margin: float = 2.0) -> np.ndarray:

@@ -312,7 +312,8 @@ class RelayTraining:
             ]
         )
         env = make_task(c.task)
-        child = node.parent is not None and relay
+        # Before child_failure existed, a child's time-out did not fail.
+        child = node.parent is not None and relay and c.child_failure == "no_handover"
         if node.parent is not None:
             env = self.relay_objective(env, node.parent, relay)
         returns, discounted, failed = [], [], []
@@ -330,11 +331,7 @@ class RelayTraining:
             self.samples += k
             returns.append(total)
             discounted.append(disc)
-            handed_over = info.get("handed_over", False)
-            if c.child_failure == "no_handover":
-                failed.append(rollout_failed(terminated, handed_over, child))
-            else:  # runs made before: a child's time-out did not fail
-                failed.append(terminated and not handed_over)
+            failed.append(rollout_failed(terminated, info.get("handed_over", False), child))
         return states, np.array(returns), np.array(discounted), np.array(failed)
 
     def evaluate(self) -> dict[str, float]:
