@@ -9,6 +9,8 @@ from fallsafe.errors import FallsafeError
 from fallsafe.methods.relay import RelayConfig, RelayGraph, RelayTraining
 from fallsafe.methods.relay.checkpoint import FOLDER as NODE_IN_TRAINING
 from fallsafe.methods.relay.checkpoint import NodeInTraining
+from fallsafe.methods.relay.graph import run_episodes
+from fallsafe.methods.relay.train import make_task
 from fallsafe.tasks.relay import Gaussian
 
 TINY = dict(
@@ -291,3 +293,8 @@ def test_node_success_counts_handovers_and_its_steps(tmp_path):
     inside = Gaussian(root.start.mean, np.zeros_like(root.start.std))
     assert root.in_good_zone(training.probe.project(root.start.mean))
     assert training.node_success_rate(root.model, inside, 0, True) == 1.0
+    env = training.relay_objective(make_task(training.config.task, inside), 0, True)
+    act = lambda obs: root.model.predict(obs, deterministic=True)[0]  # noqa: E731
+    checks = run_episodes(env, act, 3, seed=0)
+    assert checks["success_rate"] == checks["at_start_rate"] == 1.0
+    assert checks["steps"] == 3  # one step each

@@ -280,6 +280,7 @@ def test_an_episode_starting_in_the_parents_zone_hands_over_at_its_first_step(
     relay.reset(seed=0)
     _, reward, terminated, _, info = relay.step(np.ones(1, dtype=np.float32))
     assert terminated == info.get("handed_over", False) == handover_at_start
+    assert info.get("handed_over_at_start", False) == handover_at_start
     assert (reward > 30 * 2.0 * 50.0 - 10) == handover_at_start
     if handover_at_start:  # the next episode's start is checked afresh
         parent.value_fn = lambda o: 0.0

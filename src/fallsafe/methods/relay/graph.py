@@ -199,8 +199,9 @@ class RelayController:
 def run_episodes(env, act, episodes: int, seed: int, reset=None) -> dict[str, float]:
     """Mean return and success rate of `act(obs)` over `episodes` from env's start, and the
     steps taken. An episode succeeds when the task says so or, under the relay objective,
-    when it ends handed over to the parent."""
-    returns, successes, steps = [], [], 0
+    when it ends handed over to the parent; `at_start_rate` is the share handed over at
+    the first step because they started in the parent's good zone (nothing learnt)."""
+    returns, successes, at_start, steps = [], [], [], 0
     for e in range(episodes):
         obs, _ = env.reset(seed=seed + e)
         if reset is not None:
@@ -213,8 +214,10 @@ def run_episodes(env, act, episodes: int, seed: int, reset=None) -> dict[str, fl
             done = terminated or truncated
         returns.append(total)
         successes.append(info.get("handed_over", False) or env.unwrapped.success())
+        at_start.append(info.get("handed_over_at_start", False))
     return {
         "mean_return": float(np.mean(returns)),
         "success_rate": float(np.mean(successes)),
+        "at_start_rate": float(np.mean(at_start)),
         "steps": steps,
     }

@@ -54,6 +54,7 @@ class RelayObjective(gym.Wrapper):
         handover = None
         if self._start_in_zone is not None:
             handover, self._start_in_zone = self._start_in_zone, None
+            info["handed_over_at_start"] = True
         elif self.relay and not terminated and self.parent.in_good_zone(obs):
             handover = obs
         if handover is not None:

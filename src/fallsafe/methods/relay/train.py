@@ -269,6 +269,8 @@ class RelayTraining:
         act = lambda obs: model.predict(obs, deterministic=True)[0]  # noqa: E731
         result = run_episodes(env, act, c.node_check_episodes, int(self.rng.integers(2**31)))
         self.samples += result["steps"]
+        if parent is not None:  # which successes the child earned, which its start gave
+            self.log(f"  of its checks {result['at_start_rate']:.0%} started in the parent's zone")
         return result["success_rate"]
 
     def compute_threshold(self, node: RelayNode, relay: bool) -> None:
