@@ -3,12 +3,12 @@
 Runs AUTO, MANUAL, NR, CL and ONE (`fallsafe train relay`'s methods; NR, CL and ONE take
 AUTO's node sequence and sample count) and AUTO again at several alpha, each in its own
 folder under --runs (runs/relay-bench/; reused if complete and made with the same
-settings, resumed if interrupted). Writes
-benchmarks/results/relay_<task>.json: every method's testing curve (return from the task's
-own start against samples), final return and success rate (a finished run's measured
-again with the current execution), the thresholds' confusion
-matrices, returns against alpha; and relay_<task>.png. Beside them, the thesis's claims:
-AUTO and MANUAL above the baselines, AUTO more sample-efficient than MANUAL, AUTO above NR,
+settings, resumed if interrupted). Writes benchmarks/results/relay_<task>.json
+(relay_<task>_s<seed>.json for a seed other than 0): every method's testing curve (return
+from the task's own start against samples), final return and success rate (a finished
+run's measured again with the current execution), the thresholds' confusion matrices,
+returns against alpha; and a png of the same name. Beside them, the thesis's claims: AUTO
+and MANUAL above the baselines, AUTO more sample-efficient than MANUAL, AUTO above NR,
 insensitive to alpha once it is large enough. MANUAL runs through the task's own subtasks
 (`fallsafe.tasks.relay`). The humanoid, as in the thesis, runs MANUAL only (walk in
 the sagittal plane, then come back into it from off the plane; execution switches to
@@ -186,8 +186,9 @@ def main() -> None:
     }
     from _common import RESULTS, write
 
-    path = write(f"relay_{args.task}.json", result)
-    _plot(result, RESULTS / f"relay_{args.task}.png")
+    name = f"relay_{args.task}" + (f"_s{args.seed}" if args.seed else "")  # seed 0: the main
+    path = write(f"{name}.json", result)
+    _plot(result, RESULTS / f"{name}.png")
     for m, s in summary.items():
         print(
             f"{m:7s} {s['nodes']} nodes {s['samples']:>8d} samples  return "
