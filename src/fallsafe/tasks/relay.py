@@ -92,6 +92,9 @@ class RelayStartMixin:
     easy_starts: tuple[Gaussian, ...]
     start: Gaussian
     subtasks: tuple[Gaussian, ...] = ()
+    # A discovered node's start std, times the easy start's (RelayConfig.node_spread's
+    # default for the task).
+    node_spread: float = 3.0
 
     def project(self, state: np.ndarray) -> np.ndarray:
         """The nearest state that the environment allows (default: inside the box)."""
@@ -203,6 +206,12 @@ class _GymnasiumRelay(RelayStartMixin):
     success_seconds = 2.0
     unobserved_qpos = 1  # leading qpos entries left out of the state: x (y too in 3D)
     strict_get_up = False  # the get-up tasks' v1 (see `step`)
+    # Their easy start is gymnasium's reset noise (0.005). With 3 times it a hopper
+    # child's start lay 30-100% inside its parent's good zone (handed over at once), its
+    # policy learnt little beyond, and the chain advanced 0.02 of the box per node (20
+    # nodes: 0.185 from lying). With 10 times it: 0.06 per node on seed 0 (9 nodes to
+    # 0.058), 0.024 on seed 1 (10 nodes to 0.344).
+    node_spread = 10.0
 
     def _setup_relay(
         self,

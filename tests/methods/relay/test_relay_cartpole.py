@@ -60,6 +60,9 @@ def test_auto_grows_a_chain_toward_the_task_start_and_resumes(tmp_path):
     # nudge (cos, sin) a little past the zone's box).
     reach = np.abs(child.start.mean - root.start.mean) / root.zone_std
     assert reach.max() <= root.zone_radius + 0.5
+    # Its start spreads the task's node_spread (3 on the cart-pole) times the easy start's.
+    easy = training.probe.easy_starts[0].std
+    assert config.node_spread == 3.0 and np.allclose(child.start.std, 3.0 * easy)
     assert all(n.threshold is not None and n.zone_std is not None for n in graph.nodes)
     # The reward normaliser's return spread, saved with the node (the bonus's units).
     scales = [n.return_scale for n in training.graph.nodes]

@@ -14,7 +14,7 @@ from fallsafe.methods.relay.threshold import (
     rollout_failed,
 )
 from fallsafe.methods.relay.train import samples_to_reach
-from fallsafe.tasks import CARTPOLE_SWINGUP
+from fallsafe.tasks import CARTPOLE_SWINGUP, HOPPER_GETUP
 from fallsafe.tasks.relay import Gaussian
 
 
@@ -167,6 +167,12 @@ def test_picking_prefers_covering_zones_and_else_the_nearest_zone():
 def test_config_checks():
     with pytest.raises(ValueError, match="sequence_from"):
         RelayConfig(method="one")
+    # Discovered nodes spread as their task says (the get-ups' easy start is gymnasium's
+    # tiny reset noise), unless the config says otherwise.
+    assert RelayConfig(task=CARTPOLE_SWINGUP).node_spread == 3.0
+    assert RelayConfig(task=HOPPER_GETUP).node_spread == 10.0
+    assert RelayConfig(task=HOPPER_GETUP, node_spread=3.0).node_spread == 3.0
+    assert RelayConfig(task="CartPole-v1").node_spread is None  # refused when trained
     with pytest.raises(FallsafeError, match="empty"):
         RelayController(RelayGraph("none", []))
 

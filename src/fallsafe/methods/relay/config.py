@@ -5,9 +5,21 @@ from __future__ import annotations
 
 from typing import Literal
 
+import gymnasium as gym
+from gymnasium.envs.registration import load_env_creator
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from fallsafe.tasks import CARTPOLE_SWINGUP
+
+
+def task_node_spread(task: str) -> float | None:
+    """The relay task's default spread of discovered nodes (its class's `node_spread`), or
+    None for an id that is not a registered relay task."""
+    try:
+        env_class = load_env_creator(gym.spec(task).entry_point)
+    except (gym.error.Error, AttributeError, ImportError, ValueError):
+        return None
+    return getattr(env_class, "node_spread", None)
 
 
 class StartSpec(BaseModel):
@@ -50,8 +62,11 @@ class RelayConfig(BaseModel):
     # the chain 0.04 of the way per node; w = 100 reached the hanging start in 8 nodes.
     w: float = Field(100.0, ge=0, description="pull of node discovery toward the task's start")
     merge_distance: float = Field(0.05, gt=0, description="normalised distance that merges")
-    node_spread: float = Field(
-        3.0, gt=0, description="a discovered node's start std, times the easy start's"
+    node_spread: float | None = Field(
+        None,
+        gt=0,
+        description="a discovered node's start std, times the easy start's (None: the "
+        "task's own, its class's node_spread: 3 for the cart-pole, 10 for gymnasium's bodies)",
     )
     zone_radius: float = Field(
         3.0, gt=0, description="a good zone's reach from its node's start, in its spreads"
@@ -111,6 +126,8 @@ class RelayConfig(BaseModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> RelayConfig:
+        if self.node_spread is None:  # the task's own; an unknown task is refused later
+            self.node_spread = task_node_spread(self.task)
         if self.method in ("nr", "cl", "one") and not self.sequence_from:
             raise ValueError(f"method '{self.method}' needs sequence_from (an auto run's folder)")
         return self
