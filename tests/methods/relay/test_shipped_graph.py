@@ -5,7 +5,7 @@ from fallsafe.methods.relay import RelayGraph
 from fallsafe.methods.relay.graph import run_episodes
 from fallsafe.methods.relay.train import make_task
 from fallsafe.policies import shipped
-from fallsafe.tasks import CARTPOLE_SWINGUP, HOPPER_GETUP_V0
+from fallsafe.tasks import CARTPOLE_SWINGUP, HOPPER_GETUP
 
 
 def test_shipped_cartpole_graph_swings_up_and_balances_from_hanging():
@@ -36,15 +36,20 @@ def test_two_nodes_of_the_shipped_graph_succeed_from_more_starts_than_the_root_a
     assert relayed["success_rate"] > alone["success_rate"] + 0.1
 
 
-def test_shipped_hopper_graph_earns_more_from_lying_than_doing_nothing():
-    """The shipped hopper get-up graph (10 nodes) loads and, from lying on its back, where
-    no node's zone reaches, picks the nearest node and earns far more than lying still (its
-    manifest records 0% success: it does not hop 1 m). Picking by the largest margin there
-    chose a node that earns 338 on this episode."""
+def test_shipped_hopper_graph_gets_up_from_lying_and_hops_where_its_root_alone_cannot():
+    """The shipped hopper get-up graph (2 nodes) from lying on its back: its child gets the
+    hopper up into the root's good zone and hands over, and the root hops on (healthy the
+    last 2 s, 1 m forward; 70% of its manifest's 20 episodes). The root alone, which
+    learnt from standing, stays down, as does lying still."""
     graph = RelayGraph.load(shipped("relay/hopper-auto"))
-    assert graph.task == HOPPER_GETUP_V0 and len(graph.nodes) == 10
-    env = gym.make(HOPPER_GETUP_V0)
+    assert graph.task == HOPPER_GETUP and len(graph.nodes) == 2
+    env = gym.make(HOPPER_GETUP)
     controller = graph.controller()
-    relayed = run_episodes(env, controller.act, 1, seed=10_000, reset=controller.reset)
+    relayed = run_episodes(env, controller.act, 2, seed=10_000, reset=controller.reset)
+    assert controller.handovers == [(1, 0)] and controller.current == 0
+    assert relayed["success_rate"] == 1.0
+    root = graph.nodes[0].model
+    alone = run_episodes(env, lambda obs: root.predict(obs, deterministic=True)[0], 2, 10_000)
     still = run_episodes(env, lambda obs: np.zeros(env.action_space.shape), 1, seed=10_000)
-    assert relayed["mean_return"] > 800.0 > 80 * max(still["mean_return"], 1.0)
+    assert alone["success_rate"] == still["success_rate"] == 0.0
+    assert relayed["mean_return"] > 1000.0 > 10 * max(alone["mean_return"], 1.0)
