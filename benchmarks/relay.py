@@ -48,6 +48,10 @@ TASKS = {
 # its execution free to switch to non-parent nodes; the baselines take MANUAL's sequence.
 MANUAL_ONLY = {"humanoid"}
 SWITCH = {"humanoid": "best"}
+# The hopper's AUTO with up to 20 nodes reached the lying start and lost its success from
+# lying as nodes were added (70% with 2-4 nodes, 0% from the fifth on; README): its
+# benchmark caps the graph at 2 nodes, a cap chosen after those runs, and runs in 32 min.
+MAX_NODES = {"hopper": 2}
 
 
 def run(config: RelayConfig, out: Path) -> dict:
@@ -90,7 +94,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", choices=sorted(TASKS), default="cartpole")
     parser.add_argument("--steps-per-node", type=int, default=150_000)
-    parser.add_argument("--max-nodes", type=int, default=RelayConfig().max_nodes)
+    parser.add_argument(
+        "--max-nodes",
+        type=int,
+        default=None,
+        help=f"nodes at most [{RelayConfig().max_nodes}; the hopper {MAX_NODES['hopper']}]",
+    )
     parser.add_argument("--alphas", type=float, nargs="*", default=[1.0, 10.0, 30.0, 100.0])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
@@ -102,6 +111,8 @@ def main() -> None:
     parser.add_argument("--runs", type=Path, default=Path("runs/relay-bench"), help="run folders")
     args = parser.parse_args()
     task = TASKS[args.task]
+    if args.max_nodes is None:
+        args.max_nodes = MAX_NODES.get(args.task, RelayConfig().max_nodes)
     base = dict(
         task=task,
         steps_per_node=args.steps_per_node,
