@@ -74,6 +74,24 @@ def test_switch_off_applies_no_torque_and_push_switches_on_at_onset(human):
     assert all(state == (t >= 0.5 - 1e-9) for t, state in on)
 
 
+def test_skip_idle_starts_the_agent_where_the_device_acts_and_keeps_the_walk(human):
+    """With skip_idle the agent's first observation is at the push, and the walk is the
+    same as the one stepped by hand with the device idle until then."""
+    push = Push("pelvis", 0.0, 100.0, 0.05, 0.5)
+    skipping = _env(human, switch="push", skip_idle=True)
+    obs, info = skipping.reset(seed=0, options={"pushes": [push]})
+    assert skipping.device_on and info["time"] == pytest.approx(0.5)
+
+    stepped = _env(human, switch="push")
+    stepped.reset(seed=0, options={"pushes": [push]})
+    while not stepped.device_on:
+        by_hand, *_ = stepped.step(np.zeros(2))
+    np.testing.assert_allclose(obs, by_hand)
+    np.testing.assert_allclose(skipping.data.qpos, stepped.data.qpos)
+    with pytest.raises(FallsafeError, match="never acts"):
+        _env(human, switch="off", skip_idle=True)
+
+
 class _FiresBetween:
     """A stand-in predictor that predicts a fall between two times of its env."""
 

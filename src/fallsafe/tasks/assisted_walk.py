@@ -24,6 +24,10 @@ whatever the device does. The agent acting here is the device (thesis 4.3):
   push's onset), or 'predictor': a `FallPredictor` on the same sensor readings (the shipped
   `assist/both-2d` for the default design) turns the device on when it predicts a fall,
   and off once it has predicted none for `steady_seconds` (about a gait cycle, 1.0 s).
+- `skip_idle`: while the device is off the environment steps the human alone, so every
+  step the agent sees is one where its torques act (training: the walk before the push
+  would otherwise fill half of PPO's batch with actions that do nothing). The skipped
+  steps' rewards are added to the step that led to them.
 
 Episodes start at the reference's phase 0 (a left heel strike) unless `random_phase`: the
 human policy's steadiest start. Pushes, the fall and the gait clock are HumanWalk's, so
@@ -54,6 +58,7 @@ OBSERVATION_SCALE = {
 }
 REWARD_WEIGHTS = {"pelvis_velocity": 2.0, "pelvis_angular_velocity": 1.2, "torque": 0.001}
 STEADY_SECONDS = 1.0
+IDLE_WALKS = 20  # skip_idle: walks tried at reset before giving up on the device switching on
 SHIPPED_DESIGN = ("both", "2d")
 SHIPPED_PREDICTOR = "assist/both-2d"
 
@@ -117,6 +122,7 @@ class AssistedWalk(HumanWalk):
         push_sector_deg: tuple[float, float] = (0.0, 360.0),
         episode_seconds: float = 5.0,
         random_phase: bool = False,
+        skip_idle: bool = False,
         **walk_kwargs: Any,
     ):
         """`human` (a controller with `act`) walks the person; without it `human_policy`
@@ -137,6 +143,9 @@ class AssistedWalk(HumanWalk):
         self.sensors = sensors
         self.device_torque_limit = float(torque_limit)
         self.switch = switch
+        if skip_idle and switch == "off":
+            raise FallsafeError("skip_idle with switch 'off': the device never acts")
+        self.skip_idle = bool(skip_idle)
         self.steady_seconds = float(steady_seconds)
         if switch == "predictor":
             if predictor is None and (sensors, actuation) == SHIPPED_DESIGN:
@@ -198,6 +207,19 @@ class AssistedWalk(HumanWalk):
 
     # --- episode ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = self._reset_walk(seed, options)
+        for _ in range(IDLE_WALKS if self.skip_idle else 0):
+            obs, _, terminated, truncated, info = self._step_idle(obs, info)
+            if not (terminated or truncated):
+                return obs, info
+            obs, info = self._reset_walk(None, options)  # over before the device came on
+        if self.skip_idle:
+            raise FallsafeError(
+                f"the device did not switch on ('{self.switch}') in {IDLE_WALKS} walks"
+            )
+        return obs, info
+
+    def _reset_walk(self, seed: int | None, options: dict | None):
         self.device_sensors.reset(seed)
         self.human_sensor.reset()
         self.device_on = self.switch == "always"
@@ -207,6 +229,23 @@ class AssistedWalk(HumanWalk):
         if self.predictor is not None:
             self.predictor.reset()
         return super().reset(seed=seed, options=options)
+
+    def step(self, action: np.ndarray):
+        obs, reward, terminated, truncated, info = super().step(action)
+        if self.skip_idle and not (terminated or truncated):
+            obs, skipped, terminated, truncated, info = self._step_idle(obs, info)
+            reward += skipped
+        return obs, reward, terminated, truncated, info
+
+    def _step_idle(self, obs: np.ndarray, info: dict[str, Any]):
+        """Step with the device off until it switches on or the episode ends; returns
+        step()'s five values, the reward summed over the idle steps."""
+        total, idle = 0.0, np.zeros(self.action_space.shape[0])
+        terminated = truncated = False
+        while not self.device_on and not (terminated or truncated):
+            obs, reward, terminated, truncated, info = super().step(idle)
+            total += reward
+        return obs, total, terminated, truncated, info
 
     def observe(self) -> np.ndarray:
         self.human_observation = self.human_sensor.observe(self.data.time, super().observe())

@@ -38,13 +38,16 @@ class RecoveryConfig(BaseModel):
     push_max: float = Field(1500.0, gt=0, le=1e5, description="largest training push, N")
     push_min: float = Field(0.0, ge=0, le=1e5, description="smallest training push, N")
     episode_seconds: float = Field(4.0, gt=2.0, le=60.0)
+    skip_idle: bool = Field(
+        True, description="step the human alone while the device is off (AssistedWalk)"
+    )
     total_steps: int = Field(1_000_000, ge=1, description="environment steps (50 Hz)")
     n_envs: int = Field(8, ge=1, le=256)
     n_steps: int = Field(256, ge=8, description="steps per env per iteration")
     minibatch: int = Field(512, ge=8)
     epochs: int = Field(5, ge=1, le=100)
     learning_rate: float = Field(3e-4, gt=0, le=1)
-    gamma: float = Field(0.98, gt=0, le=1)
+    gamma: float = Field(0.99, gt=0, le=1, description="0.99: a 2 s horizon spans a fall")
     gae_lambda: float = Field(0.95, gt=0, le=1)
     init_log_std: float = Field(-1.0, ge=-10, le=2, description="initial log std of actions")
     net: list[int] = Field(default_factory=lambda: [64, 64])
@@ -88,6 +91,7 @@ class RecoveryTraining(PPORun):
             "push_max": c.push_max,
             "push_min": c.push_min,
             "episode_seconds": c.episode_seconds,
+            "skip_idle": c.skip_idle,
         }
         if c.predictor is not None:
             kwargs["predictor"] = c.predictor
