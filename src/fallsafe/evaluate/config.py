@@ -9,6 +9,8 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from fallsafe.errors import FallsafeError
 
+BUILTIN_CONTROLLERS = ("pd", "zero", "random")
+
 
 class RegionConfig(BaseModel):
     """What to push, how, and what counts as surviving."""
@@ -20,7 +22,11 @@ class RegionConfig(BaseModel):
     push_body: str | None = Field(None, description="body to push (default: the task's)")
     fall: str | None = Field(None, description="fall criterion, e.g. tilt:45 (default: task's)")
     task_kwargs: dict[str, Any] = Field(default_factory=dict)
-    controller: str = Field("pd", description="pd, zero, random, or a policy file")
+    controller: str = Field(
+        "pd",
+        description="pd, zero, random, a policy file, or a shipped policy's name "
+        "(`fallsafe policies list`), which also sets the task and its arguments",
+    )
     directions: int = Field(8, ge=1, le=360, description="count of push directions")
     sector_deg: tuple[float, float] | None = Field(None, description="limit to [from, to] deg")
     directions_deg: list[float] | None = Field(None, description="explicit directions, deg")
@@ -49,6 +55,7 @@ class RegionConfig(BaseModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> RegionConfig:
+        self._take_task_from_shipped_policy()
         if self.magnitude_min >= self.magnitude_max:
             raise ValueError(
                 f"magnitude range: magnitude_min {self.magnitude_min} must be below "
@@ -66,6 +73,22 @@ class RegionConfig(BaseModel):
                 "expected [from, to] with from < to"
             )
         return self
+
+    def _take_task_from_shipped_policy(self) -> None:
+        """A shipped policy's name as the controller brings its manifest's task and task
+        arguments, unless a task or a model file is given (given task_kwargs win)."""
+        from fallsafe import policies
+
+        if self.controller in BUILTIN_CONTROLLERS or self.model is not None:
+            return
+        if "task" in self.model_fields_set or not policies.is_shipped(self.controller):
+            return
+        try:
+            task, kwargs = policies.task(self.controller)
+        except FallsafeError as err:
+            raise ValueError(str(err)) from None
+        self.task = task
+        self.task_kwargs = {**kwargs, **self.task_kwargs}
 
     def direction_angles_deg(self) -> list[float]:
         if self.directions_deg is not None:

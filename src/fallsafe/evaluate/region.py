@@ -12,6 +12,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -46,7 +47,8 @@ def make_agent(config: RegionConfig) -> PushableEnv:
 
 
 def make_controller(name: str, env: PushableEnv, seed: int = 0):
-    """`pd` (the task's standing controller), `zero`, `random`, or a policy file."""
+    """`pd` (the task's standing controller), `zero`, `random`, a policy file or folder, or
+    a shipped policy's name (`fallsafe.policies.names()`)."""
     from fallsafe.control import RandomController, ZeroController
 
     size = env.action_space.shape[0]
@@ -59,8 +61,17 @@ def make_controller(name: str, env: PushableEnv, seed: int = 0):
         low = np.where(np.isfinite(space.low), space.low, -1.0)
         high = np.where(np.isfinite(space.high), space.high, 1.0)
         return RandomController(low, high, seed)
+    from fallsafe import policies
     from fallsafe.learn.policy import load_policy
 
+    if policies.is_shipped(name) and not Path(name).exists():
+        method = str(policies.card(name).get("method"))
+        if policies.card(name).get("task") is None or method.startswith("transfer"):
+            raise FallsafeError(
+                f"shipped policy '{name}' ({method}) does not act on a task's observation "
+                "alone; expected a balance, walking or relay policy"
+            )
+        return policies.load(name)
     return load_policy(name)
 
 
@@ -106,6 +117,8 @@ def run_trial(env: PushableEnv, controller, push: Push, horizon: float, seed: in
     """Push once; True if the agent has not fallen by `horizon` seconds and the task
     finds it recovered then (`PushableEnv.recovered`: steady walking for a walker)."""
     obs, _ = env.reset(seed=seed, options={"pushes": [push]})
+    if hasattr(controller, "reset"):  # a relay graph starts each episode at its own node
+        controller.reset()
     # Bounded in steps too: a simulation whose time stops advancing cannot hang the trial.
     for _ in range(int(np.ceil((horizon - env.data.time) / env.dt)) + 1):
         if env.data.time >= horizon - 1e-9:
