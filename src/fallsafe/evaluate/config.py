@@ -21,7 +21,9 @@ class RegionConfig(BaseModel):
     model: str | None = Field(None, description="a MuJoCo model file instead of a task")
     push_body: str | None = Field(None, description="body to push (default: the task's)")
     fall: str | None = Field(None, description="fall criterion, e.g. tilt:45 (default: task's)")
-    task_kwargs: dict[str, Any] = Field(default_factory=dict)
+    task_kwargs: dict[str, Any] = Field(
+        default_factory=dict, description="the task's own options (gymnasium.make keywords)"
+    )
     controller: str = Field(
         "pd",
         description="pd, zero, random, a policy file, or a shipped policy's name "
@@ -47,9 +49,12 @@ class RegionConfig(BaseModel):
     trials: int = Field(5, ge=1, le=1000, description="trials per point, with initial noise")
     success_rate: float = Field(0.9, gt=0.0, le=1.0, description="rate that counts as survived")
     tolerance: float = Field(1.0, ge=0.01, le=1e6, description="bisection tolerance, N")
-    mode: Literal["bisect", "grid", "both"] = "bisect"
+    mode: Literal["bisect", "grid", "both"] = Field(
+        "bisect",
+        description="bisect: largest push per direction; grid: success rate over magnitudes; both",
+    )
     grid_points: int = Field(11, ge=2, le=200, description="magnitudes per direction in grid mode")
-    seed: int = Field(0, ge=0, lt=2**32)
+    seed: int = Field(0, ge=0, lt=2**32, description="seed of the trials' initial-state noise")
     workers: int | None = Field(None, ge=1, description="local processes (default: every core)")
     ray: str | None = Field(None, description="Ray address; 'auto' for a local Ray")
 

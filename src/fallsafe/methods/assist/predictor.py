@@ -51,8 +51,10 @@ class PredictorConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
-    sensors: Literal["imu", "encoders", "both"] = "both"
-    actuation: Literal["2d", "3d"] = "2d"
+    sensors: Literal["imu", "encoders", "both"] = Field("both", description="imu, encoders or both")
+    actuation: Literal["2d", "3d"] = Field(
+        "2d", description="2d or 3d (which hips the encoders read)"
+    )
     sensor_delay: float = Field(0.04, ge=0.0, le=0.5, description="device sensing delay, s")
     samples: int = Field(50_000, ge=100, le=2_000_000, description="training samples")
     per_rollout: int = Field(20, ge=1, le=200, description="samples drawn from each rollout")
@@ -68,13 +70,19 @@ class PredictorConfig(BaseModel):
     bodies: Literal["default", "train"] = Field(
         "train", description="the default body only, or people drawn from the training ranges"
     )
-    cv_folds: int = Field(6, ge=2, le=20)
+    cv_folds: int = Field(
+        6, ge=2, le=20, description="folds of the reported cross-validation (thesis 6)"
+    )
     search_samples: int = Field(6000, ge=100, description="samples for the C, gamma search")
-    C: list[float] = Field(default_factory=lambda: [1.0, 10.0, 100.0])
-    gamma: list[float] = Field(default_factory=lambda: [0.03, 0.1, 0.3])
+    C: list[float] = Field(
+        default_factory=lambda: [1.0, 10.0, 100.0], description="SVM C values the grid search tries"
+    )
+    gamma: list[float] = Field(
+        default_factory=lambda: [0.03, 0.1, 0.3], description="RBF gamma values the grid search tries"
+    )
     human_policy: str | None = Field(None, description="walking policy (default: shipped)")
     workers: int | None = Field(None, ge=1, description="processes for the rollouts")
-    seed: int = Field(0, ge=0, lt=2**32)
+    seed: int = Field(0, ge=0, lt=2**32, description="seed")
 
 
 @dataclass

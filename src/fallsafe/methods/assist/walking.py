@@ -46,18 +46,18 @@ class WalkingConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     total_steps: int = Field(30_000_000, ge=1, description="environment steps (50 Hz)")
-    n_envs: int = Field(16, ge=1, le=256)
+    n_envs: int = Field(16, ge=1, le=256, description="env copies stepped in one process")
     n_steps: int = Field(512, ge=8, description="steps per env per iteration")
-    minibatch: int = Field(2048, ge=8)
-    epochs: int = Field(5, ge=1)
+    minibatch: int = Field(2048, ge=8, description="PPO minibatch size")
+    epochs: int = Field(5, ge=1, description="PPO epochs per iteration")
     # lr, gamma and the initial std as run C measured best of three (README).
-    learning_rate: float = Field(3e-4, gt=0)
-    gamma: float = Field(0.98, gt=0, le=1)
-    gae_lambda: float = Field(0.95, gt=0, le=1)
+    learning_rate: float = Field(3e-4, gt=0, description="PPO learning rate")
+    gamma: float = Field(0.98, gt=0, le=1, description="discount")
+    gae_lambda: float = Field(0.95, gt=0, le=1, description="GAE lambda")
     init_log_std: float = Field(-1.6, description="initial log std of the actions")
-    net: list[int] = Field(default_factory=lambda: [128, 128])
+    net: list[int] = Field(default_factory=lambda: [128, 128], description="hidden layer widths")
     action_scale: float = Field(0.5, gt=0, description="rad per unit of action")
-    episode_seconds: float = Field(10.0, gt=1)
+    episode_seconds: float = Field(10.0, gt=1, description="episode length, s")
     push_max: float = Field(800.0, ge=0, description="largest training push, N (50 ms)")
     extended_observation: bool = Field(
         False, description="phase as (sin, cos) and the previous action observed"

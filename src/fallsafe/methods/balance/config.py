@@ -55,25 +55,36 @@ class BalanceConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
-    problem: Literal["postural", "stepping"] = "postural"
-    method: Literal["naive", "uniform", "adaptive"] = "adaptive"
-    algorithm: Literal["ppo", "trpo"] = "ppo"
+    problem: Literal["postural", "stepping"] = Field(
+        "postural",
+        description="postural (pushes 1-51 N) or stepping (41-81 N within 45 deg of forward)",
+    )
+    method: Literal["naive", "uniform", "adaptive"] = Field(
+        "adaptive",
+        description="naive: residual on PD; uniform: on the model-based controller, "
+        "uniform pushes; adaptive: pushes near the region's boundary",
+    )
+    algorithm: Literal["ppo", "trpo"] = Field("ppo", description="ppo or trpo (thesis)")
     total_steps: int = Field(1_000_000, ge=1, description="environment steps of training")
     batch: int = Field(4096, ge=64, description="samples per iteration (thesis: 50000)")
     minibatch: int = Field(256, ge=8, description="PPO minibatch size")
-    n_envs: int = Field(16, ge=1, le=256)
-    net: list[int] = Field(default_factory=lambda: [32, 32])
+    n_envs: int = Field(16, ge=1, le=256, description="env copies stepped in one process")
+    net: list[int] = Field(default_factory=lambda: [32, 32], description="hidden layer widths")
     init_std: float = Field(0.3, gt=0, description="initial action std (thesis: 0.3)")
     learning_rate: float = Field(3e-4, gt=0, description="PPO learning rate")
     target_kl: float = Field(0.01, gt=0, description="TRPO step size (thesis: 0.01)")
     seed: int = Field(0, ge=0, lt=2**32, description="seed")
     pushes: PushRange = Field(
-        default_factory=lambda: PushRange(magnitude_low=1.0, magnitude_high=51.0)
+        description="training pushes: magnitudes (N) and directions (deg)",
+        default_factory=lambda: PushRange(magnitude_low=1.0, magnitude_high=51.0),
     )
-    adaptive: AdaptiveSampling = Field(default_factory=AdaptiveSampling)
+    adaptive: AdaptiveSampling = Field(
+        default_factory=AdaptiveSampling,
+        description="adaptive push sampling: polygon vertices, start (N), update period, k_l, k_u",
+    )
     w_d: float = Field(0.1, ge=0, description="COM velocity weight (0.1 postural, 0.5 stepping)")
     torque_scale: float = Field(35.0, gt=0, description="N m per unit of residual torque")
-    episode_seconds: float = Field(3.0, gt=0)
+    episode_seconds: float = Field(3.0, gt=0, description="episode length, s")
     eval_every: int = Field(20, ge=1, description="iterations between region evaluations")
     eval_trials: int = Field(3, ge=1, description="trials per point of those evaluations")
     final_trials: int = Field(5, ge=1, description="trials per point of the final region")

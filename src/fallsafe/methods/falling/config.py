@@ -24,19 +24,25 @@ class FallingConfig(BaseModel):
     iterations: int = Field(1000, ge=1, description="thesis: 1000")
     rollouts_per_iteration: int = Field(10, ge=1, description="K, falls per iteration")
     updates_per_iteration: int = Field(200, ge=1, description="minibatch steps per iteration")
-    minibatch: int = Field(32, ge=1)
-    learning_rate: float = Field(1e-4, gt=0)
-    gamma: float = Field(0.9, gt=0, le=1)
+    minibatch: int = Field(32, ge=1, description="transitions per update")
+    learning_rate: float = Field(1e-4, gt=0, description="Adam step of actors and critics")
+    gamma: float = Field(0.9, gt=0, le=1, description="discount per contact")
     tau: float = Field(0.005, gt=0, le=1, description="soft update of the target networks")
     temperature: float = Field(5.0, ge=0, description="initial Boltzmann temperature")
     temperature_iterations: int = Field(250, ge=1, description="iterations to reach 0")
     action_noise: float = Field(0.2, ge=0, description="Gaussian std on [-1, 1] actions")
     dp_tuples: int = Field(5000, ge=0, description="transitions from DP plans to start with")
-    buffer_size: int = Field(100_000, ge=100)
-    initial_mean: tuple[float, float, float] = (0.2, 3.4, 0.18)
-    initial_std: tuple[float, float, float] = (0.1, 1.5, 0.01)
-    planner: PlannerGrid = Field(default_factory=PlannerGrid)
+    buffer_size: int = Field(100_000, ge=100, description="replay buffer, transitions")
+    initial_mean: tuple[float, float, float] = Field(
+        (0.2, 3.4, 0.18), description="abstract start (theta, theta_dot, leg length): mean"
+    )
+    initial_std: tuple[float, float, float] = Field(
+        (0.1, 1.5, 0.01), description="abstract start: std"
+    )
+    planner: PlannerGrid = Field(
+        default_factory=PlannerGrid, description="the DP planner's discretisation"
+    )
     eval_states: int = Field(200, ge=1, description="fixed initial states of the curve")
-    eval_every: int = Field(50, ge=1)
-    checkpoint_every: int = Field(50, ge=1)
+    eval_every: int = Field(50, ge=1, description="iterations between curve evaluations")
+    checkpoint_every: int = Field(50, ge=1, description="iterations between checkpoints")
     seed: int = Field(0, ge=0, lt=2**32, description="seed")

@@ -33,8 +33,10 @@ class RelayConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
-    task: str = CARTPOLE_SWINGUP
-    method: Literal["auto", "manual", "nr", "cl", "one"] = "auto"
+    task: str = Field(CARTPOLE_SWINGUP, description="relay task id")
+    method: Literal["auto", "manual", "nr", "cl", "one"] = Field(
+        "auto", description="auto, manual (the relay methods); nr, cl, one (baselines)"
+    )
     steps_per_node: int = Field(150_000, ge=256, description="PPO steps per node")
     # The cart-pole's root from its easy start succeeds 0% after 150k steps, 95% after 300k
     # and 100% after 450k: a node trains until it solves its own start, within a cap.
@@ -55,7 +57,7 @@ class RelayConfig(BaseModel):
         "moves its start halfway back to its parent's and trains again, this many times",
     )
     node_check_episodes: int = Field(10, ge=1, description="episodes of that check")
-    max_nodes: int = Field(10, ge=1, le=20)
+    max_nodes: int = Field(10, ge=1, le=20, description="nodes at most")
     chains: int = Field(1, ge=1, le=2, description="auto: chains from either side of the goal")
     alpha: float = Field(30.0, ge=0, description="weight of the parent's value at handover")
     # On the cart-pole, w = 3 and 10 spent each node's value budget on velocity and moved
@@ -81,13 +83,13 @@ class RelayConfig(BaseModel):
         description="a child's episode starting in its parent's good zone hands over at "
         "its first step, as execution does (False: runs made before)",
     )
-    n_envs: int = Field(8, ge=1, le=256)
-    n_steps: int = Field(256, ge=8)
-    minibatch: int = Field(256, ge=8)
-    epochs: int = Field(10, ge=1)
-    learning_rate: float = Field(3e-4, gt=0)
-    gamma: float = Field(0.99, gt=0, le=1)
-    net: list[int] = Field(default_factory=lambda: [64, 64])
+    n_envs: int = Field(8, ge=1, le=256, description="env copies stepped in one process")
+    n_steps: int = Field(256, ge=8, description="PPO steps per copy per iteration")
+    minibatch: int = Field(256, ge=8, description="PPO minibatch size")
+    epochs: int = Field(10, ge=1, description="PPO epochs per iteration")
+    learning_rate: float = Field(3e-4, gt=0, description="PPO learning rate")
+    gamma: float = Field(0.99, gt=0, le=1, description="discount")
+    net: list[int] = Field(default_factory=lambda: [64, 64], description="hidden layer widths")
     threshold_states: int = Field(100, ge=10, description="rollouts of ComputeThreshold")
     threshold_rule: Literal["accuracy", "gini"] = Field(
         "accuracy", description="depth-1 tree grown for accuracy, or scikit-learn's Gini tree"
@@ -109,8 +111,12 @@ class RelayConfig(BaseModel):
     refit_value: bool = Field(
         False, description="refit V by regression on the threshold rollouts' returns"
     )
-    success_target: float = Field(0.8, gt=0, le=1)
-    eval_episodes: int = Field(20, ge=1)
+    success_target: float = Field(
+        0.8, gt=0, le=1, description="success from the task's start that ends AUTO"
+    )
+    eval_episodes: int = Field(
+        20, ge=1, description="episodes of each evaluation from the task's start"
+    )
     manual_starts: list[StartSpec] | None = Field(
         None,
         description="manual: node starts from the goal's side to the task's start "

@@ -25,25 +25,31 @@ class TransferConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
-    task: Literal["cartpole", "hopper", "walker2d"] = "cartpole"
-    method: Literal["eap", "dr", "up"] = "eap"
+    task: Literal["cartpole", "hopper", "walker2d"] = Field(
+        "cartpole", description="cartpole, hopper or walker2d"
+    )
+    method: Literal["eap", "dr", "up"] = Field("eap", description="eap, dr or up")
     total_steps: int | None = Field(None, ge=1000, description="[per-task default]")
     seed: int = Field(0, ge=0, lt=2**32, description="seed")
     n_train_envs: int = Field(20, ge=1, description="training environments of D")
     n_validation_envs: int = Field(10, ge=1, description="validation environments of D")
     n_envs: int = Field(8, ge=1, description="copies stepped together")
     n_steps: int = Field(256, ge=8, description="PPO steps per copy per iteration")
-    minibatch: int = Field(256, ge=8)
-    learning_rate: float = Field(3e-4, gt=0)
+    minibatch: int = Field(256, ge=8, description="PPO minibatch size")
+    learning_rate: float = Field(3e-4, gt=0, description="PPO learning rate")
     net: list[int] | None = Field(None, description="policy MLP [per-task default]")
     # EAP only
     pretrain_fraction: float = Field(0.2, ge=0, lt=1, description="of the budget, nominal env")
     rounds: int = Field(4, ge=1, description="error-function fits after pre-training")
     horizon: int = Field(5, ge=1, description="T, steps ahead the error looks")
-    error: Literal["projected", "full"] = "projected"
+    error: Literal["projected", "full"] = Field(
+        "projected", description="projected (thesis) or full error function"
+    )
     error_size: int | None = Field(None, ge=1, description="bottleneck [per-task default]")
     error_samples: int = Field(1000, ge=10, description="states per error-function fit")
-    error_hidden: list[int] = Field(default_factory=lambda: [64, 64])
+    error_hidden: list[int] = Field(
+        default_factory=lambda: [64, 64], description="error function's hidden layer widths"
+    )
     test_envs: int = Field(20, ge=1, description="unseen testing environments")
     # ablations
     observable: list[str] | None = Field(

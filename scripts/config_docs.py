@@ -1,0 +1,83 @@
+"""Write each method's settings table into docs/ from its config model's own fields.
+
+A docs page marks a table with `<!-- config: module:Class -->` ... `<!-- end config -->`;
+this script fills in one row per field: name, type, default, description (the field's own
+`description`). `--check` changes nothing and exits 1 if a table is out of date.
+
+    python scripts/config_docs.py [--check]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import re
+import sys
+import types
+import typing
+from pathlib import Path
+
+from pydantic import BaseModel
+from pydantic_core import PydanticUndefined
+
+DOCS = Path(__file__).resolve().parent.parent / "docs"
+BLOCK = re.compile(r"(<!-- config: ([\w.]+):(\w+) -->\n)(.*?)(<!-- end config -->)", re.S)
+
+
+def _type(annotation) -> str:
+    origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if origin is typing.Literal:
+        return "one of " + ", ".join(repr(a) for a in args)
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_type(a) for a in args)
+    if args:
+        return f"{origin.__name__}[{', '.join(_type(a) for a in args)}]"
+    return "None" if annotation is type(None) else getattr(annotation, "__name__", str(annotation))
+
+
+def _default(field) -> str:
+    if field.default_factory is not None:
+        value = field.default_factory()
+    else:
+        value = None if field.default is PydanticUndefined else field.default
+    if isinstance(value, BaseModel):
+        value = value.model_dump()
+    return f"`{value!r}`"
+
+
+def table(model: type[BaseModel]) -> str:
+    rows = ["| setting | type | default | what it is |", "|---|---|---|---|"]
+    for name, field in model.model_fields.items():
+        description = (field.description or "").replace("|", "\\|").replace("\n", " ")
+        kind = _type(field.annotation).replace("|", "\\|")
+        rows.append(f"| `{name}` | {kind} | {_default(field)} | {description} |")
+    return "\n".join(rows) + "\n"
+
+
+def render(text: str) -> str:
+    def fill(match: re.Match) -> str:
+        model = getattr(importlib.import_module(match[2]), match[3])
+        return match[1] + table(model) + match[5]
+
+    return BLOCK.sub(fill, text)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="report stale tables only")
+    args = parser.parse_args()
+    stale = []
+    for page in sorted(DOCS.glob("*.md")):
+        text = page.read_text()
+        new = render(text)
+        if new != text:
+            stale.append(page.name)
+            if not args.check:
+                page.write_text(new)
+    if stale:
+        print(("stale: " if args.check else "updated: ") + ", ".join(stale))
+    return 1 if stale and args.check else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
