@@ -65,3 +65,17 @@ def test_policies_list_and_show_commands():
     assert "metrics.region.area_N2" in shown.stdout
     bad = subprocess.run([*run, "policies", "show", "nope"], capture_output=True, text=True)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_a_run_folder_as_controller_brings_its_manifests_task(tmp_path):
+    import shutil
+
+    folder = tmp_path / "run"
+    shutil.copytree(policies.shipped("balance/postural-uniform"), folder)
+    config = RegionConfig(controller=str(folder))
+    assert (config.task, config.task_kwargs) == policies.task("balance/postural-uniform")
+    (folder / "manifest.json").write_text("[1, 2]")
+    assert RegionConfig(controller=str(folder)).task == "fallsafe/ComanStand-v0"  # no task
+    (folder / "manifest.json").write_text("{not json")
+    with pytest.raises(ValueError, match="unreadable manifest.json"):
+        RegionConfig(controller=str(folder))

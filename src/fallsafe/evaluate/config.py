@@ -80,20 +80,22 @@ class RegionConfig(BaseModel):
         return self
 
     def _take_task_from_shipped_policy(self) -> None:
-        """A shipped policy's name as the controller brings its manifest's task and task
-        arguments, unless a task or a model file is given (given task_kwargs win)."""
+        """A shipped policy's name, or a run folder with a manifest.json, as the controller
+        brings the manifest's task and task arguments, unless a task or a model file is
+        given (given task_kwargs win)."""
         from fallsafe import policies
 
         if self.controller in BUILTIN_CONTROLLERS or self.model is not None:
             return
-        if "task" in self.model_fields_set or not policies.is_shipped(self.controller):
+        if "task" in self.model_fields_set:
             return
         try:
-            task, kwargs = policies.task(self.controller)
+            found = policies.task_of(self.controller)
         except FallsafeError as err:
             raise ValueError(str(err)) from None
-        self.task = task
-        self.task_kwargs = {**kwargs, **self.task_kwargs}
+        if found is not None:
+            self.task = found[0]
+            self.task_kwargs = {**found[1], **self.task_kwargs}
 
     def direction_angles_deg(self) -> list[float]:
         if self.directions_deg is not None:

@@ -78,7 +78,8 @@ class PredictorConfig(BaseModel):
         default_factory=lambda: [1.0, 10.0, 100.0], description="SVM C values the grid search tries"
     )
     gamma: list[float] = Field(
-        default_factory=lambda: [0.03, 0.1, 0.3], description="RBF gamma values the grid search tries"
+        default_factory=lambda: [0.03, 0.1, 0.3],
+        description="RBF gamma values the grid search tries",
     )
     human_policy: str | None = Field(None, description="walking policy (default: shipped)")
     workers: int | None = Field(None, ge=1, description="processes for the rollouts")
