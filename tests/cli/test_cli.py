@@ -154,8 +154,9 @@ def test_policy_for_another_task_is_named(fails):
     from fallsafe.policies import shipped
 
     policy = str(shipped("balance/postural-adaptive"))
+    # The folder's manifest names its task; a task given beside it wins, and is checked.
     fails(
-        ["evaluate", "region", *QUICK, "--controller", policy],
+        ["evaluate", "region", *QUICK, "--task", "fallsafe/ComanStand-v0", "--controller", policy],
         "takes observations of shape (29,), task 'fallsafe/ComanStand-v0' has (63,)",
     )
 

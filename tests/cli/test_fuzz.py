@@ -84,3 +84,87 @@ def test_bad_numbers_end_in_one_line_and_exit_2(call, capsys, tmp_path_factory):
     assert len(err.splitlines()) == 1 and "Traceback" not in err, (call, err)
     assert not out.exists(), call
     assert elapsed < 20.0, (call, elapsed)
+
+
+# Commands with an output folder, with what they need to start (cheap settings).
+OUT_COMMANDS = [
+    ["evaluate", "region", "--trials", "1"],
+    ["evaluate", "gait", "--policy", "src/fallsafe/policies/walking/human"],
+    ["evaluate", "falling", "--states", "1"],
+    ["demo"],
+    ["train", "balance", "--steps", "64"],
+    ["train", "falling", "--iterations", "1"],
+    ["train", "transfer", "--steps", "1000"],
+    ["train", "relay", "--steps-per-node", "256"],
+    ["train", "human-walk", "--steps", "64"],
+    ["train", "fall-predictor", "--samples", "100"],
+    ["train", "recovery", "--steps", "64"],
+]
+# A bad value for a string option, per command: (option, value).
+BAD_STRINGS = [
+    (["evaluate", "region"], "--task", "fallsafe/NoSuchTask-v0"),
+    (["evaluate", "region"], "--controller", "balance/no-such-policy"),
+    (["evaluate", "region"], "--fall", "wobble:3"),
+    (["evaluate", "region"], "--mode", "sideways"),
+    (["evaluate", "region"], "--directions-deg", "north"),
+    (["evaluate", "region"], "--task-arg", "=3"),
+    (
+        ["evaluate", "region", "--model", "examples/statue.xml", "--fall", "tilt:45"],
+        "--push-body",
+        "nobody",
+    ),
+    (["evaluate", "falling"], "--policy", "README.md"),
+    (["train", "balance"], "--problem", "sideways"),
+    (["train", "balance"], "--method", "psychic"),
+    (["train", "transfer"], "--task", "unicycle"),
+    (["train", "transfer"], "--error", "half"),
+    (["train", "relay"], "--task", "fallsafe/NoSuchTask-v0"),
+    (["train", "relay"], "--method", "baton"),
+    (["train", "fall-predictor"], "--sensors", "sonar"),
+    (["train", "recovery"], "--device", "4d"),
+]
+
+
+def _one_line_exit_2(argv, capsys, bound_s: float = 30.0) -> str:
+    start = time.perf_counter()
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    elapsed = time.perf_counter() - start
+    err = capsys.readouterr().err.strip()
+    assert exit_info.value.code == 2, (argv, err)
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, (argv, err)
+    assert elapsed < bound_s, (argv, elapsed)
+    return err
+
+
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    command=st.sampled_from(OUT_COMMANDS),
+    where=st.sampled_from(["file", "under_file"]),
+)
+def test_an_output_that_cannot_be_a_folder_is_refused_before_any_work(
+    command, where, capsys, tmp_path_factory
+):
+    root = tmp_path_factory.mktemp("paths")
+    blocker = root / "results.txt"
+    blocker.write_text("keep me")
+    out = blocker if where == "file" else blocker / "run"
+    err = _one_line_exit_2([*command, "--out", str(out)], capsys)
+    assert "results.txt" in err
+    assert blocker.read_text() == "keep me"  # nothing already written is damaged
+    assert sorted(p.name for p in root.iterdir()) == ["results.txt"]
+
+
+@settings(
+    max_examples=len(BAD_STRINGS),
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(case=st.sampled_from(BAD_STRINGS))
+def test_bad_strings_end_in_one_line_and_exit_2(case, capsys, tmp_path_factory):
+    command, option, value = case
+    out = tmp_path_factory.mktemp("out") / "run"
+    _one_line_exit_2([*command, option, value, "--out", str(out)], capsys)
+    assert not out.exists(), case

@@ -43,12 +43,15 @@ def people(
     from pathlib import Path
 
     from fallsafe.bodies.human import thesis_agents
-    from fallsafe.learn.artifacts import write_json
+    from fallsafe.learn.artifacts import check_out_folder, write_json
 
     if train < 0 or test < 0:
         raise FallsafeError(f"--train {train} and --test {test}: expected counts >= 0")
     if not 0 <= seed < 2**32:
         raise FallsafeError(f"--seed {seed}: expected within [0, 2^32)")
+    if Path(out).is_dir():
+        raise FallsafeError(f"--out '{out}' is a folder: expected a JSON file to write")
+    check_out_folder(Path(out).parent)
     agents = thesis_agents(seed, train, test)
     write_json(Path(out), agents)
     for a in agents:

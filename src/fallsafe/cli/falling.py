@@ -28,6 +28,7 @@ def evaluate_falling(
 
     Example: fallsafe evaluate falling --states 200
     """
+    from fallsafe.learn.artifacts import check_out_folder
     from fallsafe.methods.falling.evaluate import compare_abstract, compare_full_body, write_report
     from fallsafe.methods.falling.mixture import MixtureOfActorCritics
     from fallsafe.policies import shipped
@@ -36,6 +37,7 @@ def evaluate_falling(
         raise FallsafeError(f"--states {states}: expected at least 1")
     if not 0 <= seed < 2**32:
         raise FallsafeError(f"--seed {seed}: expected within [0, 2^32)")
+    check_out_folder(out)
     net = MixtureOfActorCritics.load(policy if policy else shipped("falling/mixture"))
     print(f"abstract model: policy and planner from {states} initial states ...")
     abstract = compare_abstract(net, states, seed)

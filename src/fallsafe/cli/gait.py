@@ -31,7 +31,7 @@ def evaluate_gait_command(
     import math
 
     from fallsafe.evaluate.gait import evaluate_gait
-    from fallsafe.learn.artifacts import write_json
+    from fallsafe.learn.artifacts import check_out_folder, write_json
     from fallsafe.report.gait_plot import plot_gait
 
     if not (math.isfinite(seconds) and 4.0 <= seconds <= 3600.0):
@@ -42,6 +42,7 @@ def evaluate_gait_command(
         raise FallsafeError(f"--bodies {bodies} and --trials {trials}: expected >= 0 and >= 1")
     if not policy.exists():
         raise FallsafeError(f"--policy {policy}: no such file or folder")
+    check_out_folder(out)
     report = evaluate_gait(
         str(policy), seconds, bodies, region=region, region_trials=trials, seed=seed
     )

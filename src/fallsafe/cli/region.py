@@ -13,6 +13,7 @@ from rich.table import Table
 
 from fallsafe.errors import FallsafeError
 from fallsafe.evaluate.config import load_region_config
+from fallsafe.learn.artifacts import check_out_folder
 
 # The demo's region: the thesis's region-of-attraction setting (0.2 s torso pushes).
 DEMO_REGION: dict[str, Any] = {
@@ -71,6 +72,7 @@ def run_region(settings: dict[str, Any], out: Path, console: Console) -> None:
     from fallsafe.report.region_plot import write_region
 
     config = load_region_config(settings)
+    check_out_folder(out)
     angles = config.direction_angles_deg()
     agent = config.model or config.task
     console.print(
@@ -231,6 +233,7 @@ def demo_balance(
     if problem not in ("postural", "stepping"):
         raise FallsafeError(f"--problem '{problem}': expected 'postural' or 'stepping'")
     out = out or Path(f"runs/demo-balance-{problem}")
+    check_out_folder(out)
     policy = shipped(f"balance/{problem}-adaptive")
     manifest = json.loads((policy / "manifest.json").read_text())
     protocol: dict[str, Any] = {

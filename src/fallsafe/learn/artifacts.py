@@ -177,6 +177,7 @@ def run_checkpoint(out: Path, resume: bool) -> Path:
     """The checkpoint folder of the run folder `out`, checked against `--resume`: a run
     does not overwrite an earlier run's checkpoint, and a resume needs one. The folder is
     locked for this process (`lock_run_folder`)."""
+    check_out_folder(Path(out))
     checkpoint = Path(out) / "checkpoint"
     if resume and not checkpoint_exists(checkpoint):
         raise FallsafeError(f"--resume: '{out}' holds no checkpoint to resume")

@@ -38,7 +38,13 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from fallsafe.errors import FallsafeError
-from fallsafe.learn.artifacts import require_same_config, write_json, write_manifest
+from fallsafe.learn.artifacts import (
+    check_out_folder,
+    lock_run_folder,
+    require_same_config,
+    write_json,
+    write_manifest,
+)
 from fallsafe.learn.vec_env import BatchedVecEnv
 from fallsafe.methods.relay.checkpoint import NodeInTraining, return_statistics
 from fallsafe.methods.relay.config import RelayConfig
@@ -90,6 +96,7 @@ class RelayTraining:
         log: Callable[[str], None] = print,
     ):
         self.config, self.out, self.log = config, Path(out), log
+        check_out_folder(self.out)
         self.probe = make_task(config.task).unwrapped
         self.graph = RelayGraph(config.task)
         self.curve: list[dict[str, Any]] = []
@@ -103,9 +110,12 @@ class RelayTraining:
                 "or choose another --out"
             )
         self.resumed = resume
+        if resume and not state.exists():
+            raise FallsafeError(f"--resume: '{out}' holds no checkpoint to resume")
+        if config.method == "manual":
+            self.manual_starts()  # a task without subtasks fails before the folder is made
+        lock_run_folder(self.out)
         if resume:
-            if not state.exists():
-                raise FallsafeError(f"--resume: '{out}' holds no checkpoint to resume")
             try:
                 saved = json.loads(state.read_text())
             except json.JSONDecodeError as err:
