@@ -263,6 +263,27 @@ def test_ctrl_c_exits_130_with_one_line(monkeypatch, capsys, tmp_path):
     assert len(err) == 1 and err[0].startswith("interrupted: fallsafe evaluate region")
 
 
+def test_ctrl_c_during_training_names_the_last_checkpoint(monkeypatch, capsys, tmp_path):
+    import fallsafe.methods.falling.train as falling
+
+    def save_then_interrupt(self, learner):
+        real_save(self, learner)
+        raise KeyboardInterrupt
+
+    real_save = falling.FallingTraining.save
+    monkeypatch.setattr(falling.FallingTraining, "save", save_then_interrupt)
+    out = tmp_path / "run"
+    argv = ["train", "falling", "--iterations", "2", "--config", str(tmp_path / "c.yaml")]
+    (tmp_path / "c.yaml").write_text("checkpoint_every: 1\ndp_tuples: 10\neval_states: 2\n")
+    with pytest.raises(SystemExit) as exit_info:
+        main([*argv, "--out", str(out)])
+    assert exit_info.value.code == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert f"its last checkpoint is in {out / 'checkpoint'} (continue with --resume)" in err[0]
+    assert (out / "checkpoint").is_dir()
+
+
 @pytest.mark.parametrize(
     "argv",
     [

@@ -84,12 +84,16 @@ def main(argv: list[str] | None = None) -> None:
         print(f"error: {message}", file=sys.stderr)
         sys.exit(2)
     if code == 130:  # typer hands Ctrl-C back as this return value
+        from fallsafe.learn.artifacts import held_run_folders
+
         words = " ".join(sys.argv[1:] if argv is None else argv)
-        print(
-            f"interrupted: fallsafe {words}; a training run continues from its last "
-            "checkpoint with --resume",
-            file=sys.stderr,
+        where = "; ".join(
+            f"its last checkpoint is in {folder / 'checkpoint'} (continue with --resume)"
+            if (folder / "checkpoint").exists() or (folder / "checkpoint.json").exists()
+            else f"{folder} holds no checkpoint yet"
+            for folder in held_run_folders()
         )
+        print(f"interrupted: fallsafe {words}" + (f"; {where}" if where else ""), file=sys.stderr)
         sys.exit(130)
     if isinstance(code, int) and code != 0:
         sys.exit(code)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
@@ -45,8 +46,23 @@ def run_jobs(
         for job in jobs:
             yield fn(job)
         return
-    with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=_context()) as pool:
+    pool = ProcessPoolExecutor(
+        min(workers, len(jobs)), mp_context=_context(), initializer=_ignore_interrupts
+    )
+    try:
         yield from pool.map(fn, jobs)
+    except BaseException:
+        # Ctrl-C or an error: stop the workers now rather than after their running jobs.
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _ignore_interrupts() -> None:
+    """Workers leave Ctrl-C to the parent, which ends them: no traceback from each."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _context():

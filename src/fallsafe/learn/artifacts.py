@@ -170,7 +170,12 @@ def lock_run_folder(out: Path) -> None:
         raise FallsafeError(
             f"'{out}' is in use by another run; wait for it to end or choose another --out"
         ) from None
-    _HELD_LOCKS[key] = lock
+    _HELD_LOCKS[key] = (out, lock)
+
+
+def held_run_folders() -> list[Path]:
+    """The run folders this process holds (`lock_run_folder`), as given."""
+    return [path for path, _ in _HELD_LOCKS.values()]
 
 
 def run_checkpoint(out: Path, resume: bool) -> Path:

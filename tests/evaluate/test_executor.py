@@ -1,0 +1,48 @@
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from fallsafe.evaluate.executor import run_jobs
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+def test_results_come_back_in_job_order_with_any_number_of_workers():
+    jobs = list(range(7))
+    assert list(run_jobs(_square, jobs, workers=1)) == list(run_jobs(_square, jobs, workers=2))
+    assert list(run_jobs(_square, jobs, workers=2)) == [x * x for x in jobs]
+
+
+@pytest.mark.parametrize("to_group", [True, False])
+def test_ctrl_c_ends_the_workers_at_once_and_prints_one_line(tmp_path, to_group):
+    """SIGINT to the whole process group (a terminal's Ctrl-C) or to the command alone (a
+    scheduler's): exit 130 within seconds, not after the workers' running jobs; one line
+    on stderr; no process of the group left behind."""
+    command = [sys.executable, "-m", "fallsafe", "evaluate", "region", "--workers", "2"]
+    run = subprocess.Popen(
+        [*command, "--trials", "3", "--out", str(tmp_path / "r")],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    time.sleep(6.0)  # the workers are running trials by now
+    (os.killpg if to_group else os.kill)(run.pid, signal.SIGINT)
+    start = time.perf_counter()
+    _, err = run.communicate(timeout=60)
+    assert time.perf_counter() - start < 3.0
+    assert run.returncode == 130, err
+    assert len(err.strip().splitlines()) == 1 and "interrupted" in err, err
+    for _ in range(50):
+        left = subprocess.run(["pgrep", "-g", str(run.pid)], capture_output=True, text=True)
+        if not left.stdout.strip():
+            break
+        time.sleep(0.1)
+    assert not left.stdout.strip(), f"processes left: {left.stdout.split()}"
+    assert not (tmp_path / "r" / "region.json").exists()
