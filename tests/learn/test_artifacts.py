@@ -125,3 +125,55 @@ def test_a_run_folder_in_use_by_another_process_is_refused(tmp_path):
         holder.wait()
     assert run_checkpoint(out, False) == out / "checkpoint"  # free once the holder ends
     assert run_checkpoint(out, False) == out / "checkpoint"  # and again in this process
+
+
+GOOD_MANIFEST = {
+    "method": "balance",
+    "task": "fallsafe/ComanBalance-v0",
+    "config": {},
+    "seed": 0,
+    "steps": 10,
+    "wall_time_s": 1.0,
+    "metrics": {},
+}
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"steps": "many"}, "steps = 'many': Input should be a valid integer"),
+        ({"steps": -3}, "steps = -3: Input should be greater than or equal to 0"),
+        ({"metrics": [1]}, "metrics = [1]: Input should be a valid dictionary"),
+        ({"method": None}, "method = None: Input should be a valid string"),
+    ],
+)
+def test_a_misshapen_manifest_is_one_line_naming_the_field(tmp_path, change, message):
+    from fallsafe.learn.artifacts import read_manifest
+
+    (tmp_path / "manifest.json").write_text(json.dumps(GOOD_MANIFEST))
+    assert read_manifest(tmp_path, "balance")["steps"] == 10
+    with pytest.raises(FallsafeError, match="a balance run; expected a relay one"):
+        read_manifest(tmp_path, "relay")
+    (tmp_path / "manifest.json").write_text(json.dumps(GOOD_MANIFEST | change))
+    with pytest.raises(FallsafeError) as err:
+        read_manifest(tmp_path)
+    assert message in str(err.value) and "\n" not in str(err.value)
+    missing = {k: v for k, v in GOOD_MANIFEST.items() if k != "config"}
+    (tmp_path / "manifest.json").write_text(json.dumps(missing))
+    with pytest.raises(FallsafeError, match="config: Field required"):
+        read_manifest(tmp_path)
+
+
+def test_a_misshapen_checkpoint_state_is_refused_before_the_model_loads(tmp_path):
+    from fallsafe.learn.artifacts import load_checkpoint
+
+    folder = tmp_path / "checkpoint"
+    folder.mkdir()
+    (folder / "model.zip").write_bytes(b"not loaded: the state is checked first")
+    state = {"config": {}, "curve": [], "wall_time_s": 5.0, "iteration": "three"}
+    (folder / "state.json").write_text(json.dumps(state))
+    with pytest.raises(FallsafeError, match="state.json': iteration = 'three'"):
+        load_checkpoint(folder, object, None)
+    (folder / "state.json").write_text(json.dumps({**state, "iteration": 3, "curve": {}}))
+    with pytest.raises(FallsafeError, match="curve = {}: Input should be a valid list"):
+        load_checkpoint(folder, object, None)

@@ -75,7 +75,8 @@ def test_a_run_folder_as_controller_brings_its_manifests_task(tmp_path):
     config = RegionConfig(controller=str(folder))
     assert (config.task, config.task_kwargs) == policies.task("balance/postural-uniform")
     (folder / "manifest.json").write_text("[1, 2]")
-    assert RegionConfig(controller=str(folder)).task == "fallsafe/ComanStand-v0"  # no task
+    with pytest.raises(ValueError, match="manifest.json': expected a JSON object, not list"):
+        RegionConfig(controller=str(folder))
     (folder / "manifest.json").write_text("{not json")
-    with pytest.raises(ValueError, match="unreadable manifest.json"):
+    with pytest.raises(ValueError, match="manifest.json': unreadable"):
         RegionConfig(controller=str(folder))

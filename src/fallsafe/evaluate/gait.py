@@ -28,7 +28,6 @@ the left foot down and up on this body with the pelvis upright (`reference_foot_
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -360,10 +359,11 @@ def observation_options(policy: str) -> dict[str, Any]:
     """The task options a policy was trained with that shape its observation or its body
     (from the manifest beside it, if any)."""
     folder = Path(policy) if Path(policy).is_dir() else Path(policy).parent
-    manifest = folder / "manifest.json"
-    if not manifest.is_file():
+    if not (folder / "manifest.json").is_file():
         return {}
-    kwargs = json.loads(manifest.read_text()).get("task_kwargs", {})
+    from fallsafe.learn.artifacts import read_manifest
+
+    kwargs = read_manifest(folder).get("task_kwargs") or {}
     return {
         k: kwargs[k] for k in ("extended_observation", "straight", "joint_strength") if k in kwargs
     }

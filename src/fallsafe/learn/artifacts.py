@@ -18,7 +18,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from fallsafe.errors import FallsafeError
 
@@ -209,12 +209,7 @@ def load_checkpoint(
     model_path, state_path = folder / "model.zip", folder / "state.json"
     if not model_path.is_file() or not state_path.is_file():
         raise FallsafeError(f"checkpoint '{folder}': expected model.zip and state.json in it")
-    try:
-        state = json.loads(state_path.read_text())
-    except json.JSONDecodeError as err:
-        raise FallsafeError(f"checkpoint '{folder}': state.json is corrupt ({err})") from None
-    if not isinstance(state, dict):
-        raise FallsafeError(f"checkpoint '{folder}': state.json is not a JSON object")
+    state = read_checkpoint_state(state_path)
     if check_state is not None:
         check_state(state)
     try:
@@ -268,6 +263,80 @@ def require_same_config(
 
 # What every trained artefact's manifest.json holds, whatever its method adds.
 MANIFEST_KEYS = ("method", "config", "seed", "steps", "wall_time_s", "metrics")
+
+
+class Manifest(BaseModel):
+    """What every manifest.json holds (a method adds its own keys)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    method: str
+    task: str | None = None
+    task_kwargs: dict[str, Any] | None = None
+    algorithm: str | None = None
+    config: dict[str, Any]
+    seed: int | None = Field(None, ge=0)
+    steps: int = Field(ge=0)
+    wall_time_s: float = Field(ge=0)
+    metrics: dict[str, Any]
+    versions: dict[str, Any] = Field(default_factory=dict)
+
+
+class CheckpointState(BaseModel):
+    """What every checkpoint's state holds (a method adds its own keys)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    config: dict[str, Any]
+    curve: list[dict[str, Any]]
+    wall_time_s: float = Field(ge=0)
+    iteration: int | None = Field(None, ge=0)
+    num_timesteps: int | None = Field(None, ge=0)
+    resumed_at: list[float] | None = None
+
+
+def _schema_error(what: str, err: ValidationError) -> FallsafeError:
+    e = err.errors()[0]
+    key = ".".join(str(part) for part in e["loc"]) or "the file"
+    value = f" = {e['input']!r}" if e["type"] != "missing" and len(repr(e["input"])) < 40 else ""
+    return FallsafeError(f"{what}: {key}{value}: {e['msg']}")
+
+
+def read_checkpoint_state(path: Path) -> dict[str, Any]:
+    """A checkpoint's state file, checked against `CheckpointState`: one line if not."""
+    try:
+        state = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise FallsafeError(f"checkpoint '{path}' is corrupt ({err})") from None
+    if not isinstance(state, dict):
+        raise FallsafeError(f"checkpoint '{path}' is not a JSON object")
+    try:
+        CheckpointState.model_validate(state)
+    except ValidationError as err:
+        raise _schema_error(f"checkpoint '{path}'", err) from None
+    return state
+
+
+def read_manifest(folder: Path, method: str | None = None) -> dict[str, Any]:
+    """The folder's manifest.json, checked against `Manifest` (and its method, if given):
+    a missing, unreadable or misshapen file is one line."""
+    path = Path(folder) / "manifest.json"
+    if not path.is_file():
+        expected = f"a {method} run folder" if method else "a run folder"
+        raise FallsafeError(f"'{folder}': no manifest.json (expected {expected})")
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise FallsafeError(f"'{path}': unreadable ({err})") from None
+    if not isinstance(data, dict):
+        raise FallsafeError(f"'{path}': expected a JSON object, not {type(data).__name__}")
+    try:
+        Manifest.model_validate(data)
+    except ValidationError as err:
+        raise _schema_error(f"'{path}'", err) from None
+    if method is not None and not str(data["method"]).startswith(method):
+        raise FallsafeError(f"'{path}': a {data['method']} run; expected a {method} one")
+    return data
 
 
 def write_manifest(folder: Path, manifest: dict[str, Any]) -> None:

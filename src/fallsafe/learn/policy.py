@@ -29,13 +29,20 @@ def load_policy(path: str | Path) -> PolicyController:
     path = Path(path)
     algorithm = None
     if path.is_dir():
+        # Only the algorithm is read here: a folder may hold just policy.zip and it.
         manifest = path / "manifest.json"
         try:
-            algorithm = json.loads(manifest.read_text()).get("algorithm")
-        except (OSError, json.JSONDecodeError) as err:
+            data = json.loads(manifest.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
             raise FallsafeError(
                 f"policy folder '{path}': unreadable manifest.json ({err})"
             ) from None
+        algorithm = data.get("algorithm") if isinstance(data, dict) else None
+        if algorithm is not None and algorithm not in ALGORITHMS:
+            raise FallsafeError(
+                f"policy folder '{path}': algorithm {algorithm!r}; expected one of "
+                f"{', '.join(ALGORITHMS)}"
+            )
         path = path / "policy.zip"
     if not path.is_file():
         raise FallsafeError(f"policy file '{path}' does not exist")

@@ -80,21 +80,14 @@ def task_of(controller: str) -> tuple[str, dict[str, Any]] | None:
     or a run folder whose manifest.json names its task; None otherwise."""
     if is_shipped(controller) and not Path(controller).exists():
         return task(controller)
-    manifest = Path(controller) / "manifest.json"
-    if not manifest.is_file():
+    if not (Path(controller) / "manifest.json").is_file():
         return None
-    try:
-        data = json.loads(manifest.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise FallsafeError(
-            f"policy folder '{controller}': unreadable manifest.json ({err})"
-        ) from None
-    if not isinstance(data, dict) or not isinstance(data.get("task"), str):
+    from fallsafe.learn.artifacts import read_manifest
+
+    data = read_manifest(Path(controller))
+    if data.get("task") is None:
         return None
-    kwargs = data.get("task_kwargs") or {}
-    if not isinstance(kwargs, dict):
-        raise FallsafeError(f"policy folder '{controller}': task_kwargs is not a mapping")
-    return data["task"], dict(kwargs)
+    return data["task"], dict(data.get("task_kwargs") or {})
 
 
 def _metric(metrics: dict[str, Any], dotted: str) -> Any:

@@ -111,7 +111,7 @@ def test_a_corrupt_checkpoint_is_named(tmp_path):
     with pytest.raises(FallsafeError, match="model.zip does not load"):
         BalanceTraining(BalanceConfig(**TINY), tmp_path, resume=True).run()
     (tmp_path / "checkpoint" / "state.json").write_text("{half")
-    with pytest.raises(FallsafeError, match="state.json is corrupt"):
+    with pytest.raises(FallsafeError, match="state.json. is corrupt"):
         BalanceTraining(BalanceConfig(**TINY), tmp_path, resume=True).run()
 
 

@@ -8,7 +8,6 @@ direction, surviving meaning no fall for `stay_up` s after the push.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -18,24 +17,11 @@ from fallsafe.errors import FallsafeError
 from fallsafe.evaluate.config import RegionConfig
 from fallsafe.evaluate.gait import region_config
 from fallsafe.evaluate.region import evaluate_region
+from fallsafe.learn.artifacts import read_manifest
 from fallsafe.tasks import ASSISTED_WALK
 from fallsafe.tasks.assisted_walk import SHIPPED_DESIGN, SHIPPED_PREDICTOR
 
 MAGNITUDE_MAX = 2000.0  # N: above the human alone's strongest direction
-
-
-def read_manifest(folder: str | Path, method: str) -> dict[str, Any]:
-    """The manifest of a trained `method` folder, checked."""
-    path = Path(folder) / "manifest.json"
-    if not path.is_file():
-        raise FallsafeError(f"'{folder}': no manifest.json (expected a {method} policy folder)")
-    try:
-        manifest = json.loads(path.read_text())
-    except json.JSONDecodeError as err:
-        raise FallsafeError(f"'{path}': not JSON ({err})") from None
-    if not isinstance(manifest, dict) or manifest.get("method") != method:
-        raise FallsafeError(f"'{path}': expected the manifest of a {method} policy")
-    return manifest
 
 
 def human_region_config(

@@ -25,7 +25,6 @@ threshold rollouts and the nodes' success checks.
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -41,6 +40,8 @@ from fallsafe.errors import FallsafeError
 from fallsafe.learn.artifacts import (
     check_out_folder,
     lock_run_folder,
+    read_checkpoint_state,
+    read_manifest,
     require_same_config,
     write_json,
     write_manifest,
@@ -116,10 +117,7 @@ class RelayTraining:
             self.manual_starts()  # a task without subtasks fails before the folder is made
         lock_run_folder(self.out)
         if resume:
-            try:
-                saved = json.loads(state.read_text())
-            except json.JSONDecodeError as err:
-                raise FallsafeError(f"checkpoint '{state}' is corrupt ({err})") from None
+            saved = read_checkpoint_state(state)
             # More nodes may be allowed on a resume: a chain that ran out of them goes on.
             require_same_config(
                 state,
@@ -525,13 +523,7 @@ class RelayTraining:
 
     def _sequence_samples(self) -> int:
         """Every sample the auto run used (training and threshold rollouts)."""
-        path = Path(self.config.sequence_from) / "manifest.json"
-        try:
-            return int(json.loads(path.read_text())["steps"])
-        except (OSError, ValueError, KeyError) as err:
-            raise FallsafeError(
-                f"sequence_from: cannot read its samples from {path} ({err})"
-            ) from None
+        return int(read_manifest(Path(self.config.sequence_from), "relay")["steps"])
 
     def _train_single(self, model: PPO, stages: list[tuple[Gaussian, int]]) -> None:
         """One policy through `stages` (start, steps), evaluated and checkpointed every 1/4
