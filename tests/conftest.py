@@ -1,5 +1,12 @@
-import mujoco
-import pytest
+import os
+
+# As fallsafe does on import: offscreen rendering through EGL without a display. Set here
+# too because this file imports mujoco first, and MuJoCo picks its GL backend on import.
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"
+
+import mujoco  # noqa: E402
+import pytest  # noqa: E402
 
 
 @pytest.fixture

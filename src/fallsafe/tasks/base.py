@@ -20,13 +20,12 @@ from fallsafe.errors import FallsafeError
 from fallsafe.params import Parameter, Stage, apply_to_model, get, split_by_stage
 from fallsafe.sim.falls import FallCriterion, parse_fall_criterion
 from fallsafe.sim.push import Push
+from fallsafe.sim.render import RgbArrayRendering
 from fallsafe.sim.sensors import DelayedSensor
 
 
-class PushableEnv(gym.Env):
+class PushableEnv(RgbArrayRendering, gym.Env):
     """A MuJoCo task that can be pushed and knows when its agent has fallen."""
-
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     #: the body that pushes hit unless a push names another
     push_body: str = ""
@@ -51,7 +50,7 @@ class PushableEnv(gym.Env):
         if obs_noise < 0:
             raise FallsafeError(f"obs_noise {obs_noise}: expected >= 0")
         self.obs_noise = float(obs_noise)
-        self.render_mode = render_mode
+        self._check_render_mode(render_mode)
         self.fall_criterion = (
             fall
             if isinstance(fall, FallCriterion)
@@ -63,7 +62,6 @@ class PushableEnv(gym.Env):
         self.fall_time: float | None = None
         self.is_diverged = False
         self._last_time = 0.0
-        self._renderer = None
         self.sensor = DelayedSensor()
         self.set_params(params or {})
 
@@ -158,7 +156,7 @@ class PushableEnv(gym.Env):
         self.is_diverged = False
         self._last_time = float(self.data.time)
         self.sensor.reset(seed=None if seed is None else seed + 1)
-        return self.sensor.observe(self.data.time, self.observe()), self._info()
+        return self._observation(), self._info()
 
     def set_pushes(self, pushes: Sequence[Push]) -> None:
         dt = self.model.opt.timestep
@@ -189,12 +187,12 @@ class PushableEnv(gym.Env):
             # Ends the episode as a failure; `is_diverged` tells it from a fall.
             self.is_diverged = True
             self.end_episode(success=False)
-            obs = np.nan_to_num(self.observe(), nan=0.0, posinf=0.0, neginf=0.0)
+            obs = np.nan_to_num(self._observation(), nan=0.0, posinf=0.0, neginf=0.0)
             return obs, 0.0, True, False, {**self._info(), "diverged": True}
         fallen = self.fall.fallen(self.model, self.data)
         if fallen and self.fall_time is None:
             self.fall_time = float(self.data.time)
-        obs = self.sensor.observe(self.data.time, self.observe())
+        obs = self._observation()
         reward = float(self.reward())
         truncated = (
             not fallen
@@ -239,16 +237,11 @@ class PushableEnv(gym.Env):
             done += steps
         d.xfrc_applied[:] = 0.0
 
+    def _observation(self) -> np.ndarray:
+        """What the agent sees now: `observe()` through the task's sensor, in the
+        observation space's dtype."""
+        obs = self.sensor.observe(self.data.time, self.observe())
+        return np.asarray(obs, dtype=self.observation_space.dtype)
+
     def _info(self) -> dict[str, Any]:
         return {"time": float(self.data.time), "fall_time": self.fall_time}
-
-    def render(self):
-        if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, 480, 640)
-        self._renderer.update_scene(self.data)
-        return self._renderer.render()
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None

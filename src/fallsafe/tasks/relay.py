@@ -51,6 +51,7 @@ from gymnasium.envs.mujoco.walker2d_v5 import Walker2dEnv
 
 from fallsafe.bodies import cartpole
 from fallsafe.errors import FallsafeError
+from fallsafe.sim.render import RgbArrayRendering
 
 
 @dataclass(frozen=True)
@@ -115,7 +116,7 @@ class RelayStartMixin:
 
 
 # --- cart-pole swing-up -------------------------------------------------------------------
-class CartpoleSwingUp(RelayStartMixin, gym.Env):
+class CartpoleSwingUp(RelayStartMixin, RgbArrayRendering, gym.Env):
     """Swing the pole up from hanging and balance it over the middle of the rail.
 
     Observation and relay state: x, cos(theta), sin(theta), xdot, thetadot (theta 0
@@ -124,11 +125,11 @@ class CartpoleSwingUp(RelayStartMixin, gym.Env):
     [-1, 1]. Reward per step: (1 + cos theta) / 2 max(0, 1 - x^2 / 4) - 0.001 a^2, in [0, 1]
     but for the effort. 500 steps of 0.02 s; the episode ends early at a rail end."""
 
-    metadata = {"render_modes": [], "render_fps": 50}
     frame_skip = 2
     episode_steps = 500
 
-    def __init__(self, start: Gaussian | None = None):
+    def __init__(self, start: Gaussian | None = None, render_mode: str | None = None):
+        self._check_render_mode(render_mode)
         self.model = cartpole.build()
         self.data = mujoco.MjData(self.model)
         self.dt = self.model.opt.timestep * self.frame_skip

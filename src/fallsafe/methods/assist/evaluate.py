@@ -24,6 +24,14 @@ from fallsafe.tasks.assisted_walk import SHIPPED_DESIGN, SHIPPED_PREDICTOR
 MAGNITUDE_MAX = 2000.0  # N: above the human alone's strongest direction
 
 
+def evaluation_kwargs(policy: str | Path) -> dict[str, Any]:
+    """The AssistedWalk arguments of a recovery policy's manifest, without those that
+    only shape training (`skip_idle`: an evaluation walks the whole episode)."""
+    kwargs = dict(read_manifest(policy, "recovery")["task_kwargs"])
+    kwargs.pop("skip_idle", None)
+    return kwargs
+
+
 def human_region_config(
     human_policy: str | None,
     swing_fraction: float = 0.3,
@@ -56,8 +64,7 @@ def device_region_config(
 ) -> RegionConfig:
     """The human wearing the device: the recovery policy at `policy`, switched on by the
     predictor (`predictor`, or the one its manifest names)."""
-    manifest = read_manifest(policy, "recovery")
-    kwargs = dict(manifest["task_kwargs"])
+    kwargs = evaluation_kwargs(policy)
     predictor = predictor or kwargs.get("predictor")
     if predictor is None and (kwargs.get("sensors"), kwargs.get("actuation")) == SHIPPED_DESIGN:
         from fallsafe.policies import shipped
@@ -278,7 +285,7 @@ def falls_on_training_pushes(
     from fallsafe.learn.policy import load_policy
     from fallsafe.tasks.assisted_walk import AssistedWalk, load_human
 
-    kwargs = dict(read_manifest(policy, "recovery")["task_kwargs"])
+    kwargs = evaluation_kwargs(policy)
     kwargs.pop("predictor", None)
     human, options = load_human(kwargs.pop("human_policy", None))
     runs = {
