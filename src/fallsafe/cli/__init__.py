@@ -9,6 +9,7 @@ from typer.exceptions import TyperException
 
 from fallsafe.cli.evaluate import evaluate_app
 from fallsafe.cli.policies import policies_app
+from fallsafe.cli.record import record_command
 from fallsafe.cli.region import demo_app
 from fallsafe.cli.train import train_app
 from fallsafe.errors import FallsafeError
@@ -23,6 +24,7 @@ app = typer.Typer(
 app.add_typer(demo_app, name="demo")
 app.add_typer(evaluate_app, name="evaluate")
 app.add_typer(policies_app, name="policies")
+app.command("record")(record_command)
 
 app.add_typer(train_app, name="train")
 
