@@ -303,3 +303,15 @@ def test_negative_seeds_and_nan_are_one_line_errors(fails, argv, tmp_path):
 
 def test_a_task_arg_that_is_not_yaml_is_one_line(fails, tmp_path):
     fails(["evaluate", "region", "--task-arg", "init_noise=[1,", "--out", str(tmp_path)], "YAML")
+
+
+def test_a_garbage_binary_model_is_one_line_without_mujocos_warning(tmp_path, capfd):
+    model = tmp_path / "robot.mjb"
+    model.write_bytes(bytes(range(256)) * 2)
+    argv = ["evaluate", "region", "--model", str(model), "--push-body", "torso"]
+    with pytest.raises(SystemExit) as exit_info:
+        main([*argv, "--fall", "tilt:45", "--out", str(tmp_path / "r")])
+    out, err = capfd.readouterr()  # file descriptors: MuJoCo's C code prints to them
+    assert exit_info.value.code == 2
+    assert "is not a MuJoCo binary model (.mjb)" in err and len(err.strip().splitlines()) == 1
+    assert "WARNING" not in out + err

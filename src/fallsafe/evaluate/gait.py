@@ -96,7 +96,9 @@ def walk(
     rows: dict[str, list] = {
         k: [] for k in ("t", "q", "tau", "contact", "feet", "com", "v", "phase")
     }
-    while d.time < seconds - 1e-9:
+    for _ in range(int(np.ceil(seconds / env.dt)) + 1):  # bounded in steps as well as time
+        if d.time >= seconds - 1e-9:
+            break
         obs, _, fallen, _, _ = env.step(policy.act(obs))
         bodies = {body for body, _, _ in floor_contacts(m, d, floor)}
         touching = [foot in bodies for foot in feet]

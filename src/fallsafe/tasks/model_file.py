@@ -16,18 +16,30 @@ from gymnasium.spaces import Box
 from fallsafe.errors import FallsafeError
 from fallsafe.tasks.base import PushableEnv
 
+MJB_HEADER_ID = 54321  # the first int32 of every file mj_saveModel writes
+
 
 def load_model(path: str | Path) -> mujoco.MjModel:
     path = Path(path)
     if not path.is_file():
         raise FallsafeError(f"model file '{path}' does not exist")
+    kind = "a MuJoCo binary model (.mjb)" if path.suffix == ".mjb" else "MJCF/URDF"
     try:
         if path.suffix == ".mjb":
+            # MuJoCo prints its own warning for a wrong header before failing: check first.
+            with path.open("rb") as f:
+                header = np.frombuffer(f.read(4).ljust(4, b"\0"), dtype="<i4")[0]
+            if header != MJB_HEADER_ID:
+                raise FallsafeError(
+                    f"model file '{path}' is not {kind}: its header is not MuJoCo's"
+                )
             return mujoco.MjModel.from_binary_path(str(path))
         return mujoco.MjModel.from_xml_path(str(path))
+    except FallsafeError:
+        raise
     except Exception as err:  # MuJoCo raises ValueError with a multi-line message
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        raise FallsafeError(f"model file '{path}' does not load as MJCF/URDF: {first}") from None
+        raise FallsafeError(f"model file '{path}' does not load as {kind}: {first}") from None
 
 
 class ModelFileTask(PushableEnv):

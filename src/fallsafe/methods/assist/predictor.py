@@ -481,7 +481,9 @@ def false_alarms(
     predictor.reset()
     zero = np.zeros(env.action_space.shape)
     alarms, steps, fallen = 0, 0, False
-    while env.data.time < seconds - 1e-9:
+    for _ in range(int(np.ceil(seconds / env.dt)) + 1):  # bounded in steps as well as time
+        if env.data.time >= seconds - 1e-9:
+            break
         alarms += predictor.update(obs)
         obs, _, fallen, _, _ = env.step(zero)
         steps += 1
