@@ -46,3 +46,17 @@ def test_ctrl_c_ends_the_workers_at_once_and_prints_one_line(tmp_path, to_group)
         time.sleep(0.1)
     assert not left.stdout.strip(), f"processes left: {left.stdout.split()}"
     assert not (tmp_path / "r" / "region.json").exists()
+
+
+def test_an_unreachable_ray_address_is_one_line_within_seconds(capfd):
+    from fallsafe.cli import main
+
+    start = time.perf_counter()
+    with pytest.raises(SystemExit) as exit_info:
+        main(["evaluate", "region", "--ray", "127.0.0.1:1", "--directions", "1"])
+    out, err = capfd.readouterr()
+    assert exit_info.value.code == 2 and time.perf_counter() - start < 15
+    assert err.strip() == "error: no Ray cluster answers at '127.0.0.1:1' (Connection refused)"
+    with pytest.raises(SystemExit):
+        main(["evaluate", "region", "--ray", "nowhere", "--directions", "1"])
+    assert "expected 'auto' or HOST:PORT" in capfd.readouterr().err

@@ -9,6 +9,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
+import socket
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
@@ -80,8 +81,26 @@ def _context():
     return context
 
 
+def check_ray_address(address: str, timeout: float = 3.0) -> None:
+    """Refuse, in one line and within `timeout` seconds, a Ray address that nothing answers
+    at (Ray itself retries for minutes and logs each try). 'auto' is Ray's to resolve."""
+    if address == "auto":
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        raise FallsafeError(f"--ray '{address}': expected 'auto' or HOST:PORT")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as err:
+        raise FallsafeError(
+            f"no Ray cluster answers at '{address}' ({err.strerror or err})"
+        ) from None
+
+
 def _run_ray(fn: Callable[[Any], Any], jobs: Sequence[Any], address: str) -> Iterator[Any]:
     import ray
+
+    check_ray_address(address)
 
     if not ray.is_initialized():
         try:

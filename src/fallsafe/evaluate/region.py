@@ -20,7 +20,7 @@ import numpy as np
 
 from fallsafe.errors import FallsafeError
 from fallsafe.evaluate.config import RegionConfig
-from fallsafe.evaluate.executor import run_jobs
+from fallsafe.evaluate.executor import check_ray_address, run_jobs
 from fallsafe.sim.push import Push
 from fallsafe.tasks.base import PushableEnv
 
@@ -300,6 +300,8 @@ def evaluate_region(
     probe = make_agent(config)
     controller = make_controller(config.controller, probe, config.seed)
     _check_policy_spaces(controller, probe, config)
+    if config.ray:
+        check_ray_address(config.ray)
     Push(
         probe.push_body if config.push_body is None else config.push_body,
         0.0,
