@@ -1,8 +1,10 @@
-"""Write each method's settings table into docs/ from its config model's own fields.
+"""Write the generated parts of docs/: settings tables and the task list.
 
 A docs page marks a table with `<!-- config: module:Class -->` ... `<!-- end config -->`;
 this script fills in one row per field: name, type, default, description (the field's own
-`description`). `--check` changes nothing and exits 1 if a table is out of date.
+`description`). `<!-- tasks -->` ... `<!-- end tasks -->` gets every registered
+`fallsafe/...` environment: its spaces, its time limit and its own documentation.
+`--check` changes nothing and exits 1 if a generated part is out of date.
 
     python scripts/config_docs.py [--check]
 """
@@ -11,17 +13,20 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
 import re
 import sys
 import types
 import typing
 from pathlib import Path
 
+import numpy as np
 from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 BLOCK = re.compile(r"(<!-- config: ([\w.]+):(\w+) -->\n)(.*?)(<!-- end config -->)", re.S)
+TASKS = re.compile(r"(<!-- tasks -->\n)(.*?)(<!-- end tasks -->)", re.S)
 
 
 def _type(annotation) -> str:
@@ -54,12 +59,54 @@ def table(model: type[BaseModel]) -> str:
     return "\n".join(rows) + "\n"
 
 
+def _space(space) -> str:
+    low, high = np.unique(space.low), np.unique(space.high)
+    bounds = f" in [{low[0]:g}, {high[0]:g}]" if len(low) == 1 and len(high) == 1 else ""
+    return f"Box{tuple(space.shape)} {space.dtype}{bounds}"
+
+
+def tasks() -> str:
+    import warnings
+
+    import gymnasium as gym
+
+    import fallsafe  # noqa: F401  registers the ids
+
+    out = []
+    for env_id in sorted(i for i in gym.registry if i.startswith("fallsafe/")):
+        spec = gym.spec(env_id)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            env = gym.make(env_id).unwrapped
+        cls = type(env)
+        own = cls.__dict__.get("__doc__")
+        doc = inspect.cleandoc(own) if own else inspect.getdoc(inspect.getmodule(cls)) or ""
+        if spec.max_episode_steps:
+            limit = f"{spec.max_episode_steps} steps (registration)"
+        else:
+            seconds = getattr(env, "episode_seconds", None)
+            steps = getattr(env, "episode_steps", None)
+            limit = f"{seconds:g} s (`episode_seconds`)" if seconds else f"{steps} steps"
+        out += [
+            f"### `{env_id}`",
+            "",
+            f"`{spec.entry_point}`; observation {_space(env.observation_space)}; action "
+            f"{_space(env.action_space)}; control step {getattr(env, 'dt', 0):g} s; "
+            f"episode limit {limit}.",
+            "",
+            doc,
+            "",
+        ]
+    return "\n".join(out)
+
+
 def render(text: str) -> str:
     def fill(match: re.Match) -> str:
         model = getattr(importlib.import_module(match[2]), match[3])
         return match[1] + table(model) + match[5]
 
-    return BLOCK.sub(fill, text)
+    text = BLOCK.sub(fill, text)
+    return TASKS.sub(lambda m: m[1] + tasks() + m[3], text) if TASKS.search(text) else text
 
 
 def main() -> int:
