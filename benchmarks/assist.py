@@ -50,6 +50,43 @@ THESIS = {
 TIMING = (0.1, 0.3, 0.6, 0.9)
 
 
+def time_predictions(folder: Path | None, repeats: int = 2000, rounds: int = 5) -> None:
+    """ms per prediction of one stacked reading, `FallPredictor.predicts_fall` against the
+    scikit-learn pipeline's `decision_function` on one row, interleaved `rounds` times."""
+    import numpy as np
+    from _common import write
+
+    from fallsafe.methods.assist.predictor import FallPredictor, prediction_time
+    from fallsafe.policies import shipped
+
+    folder = folder or shipped("assist/both-2d")
+    predictor = FallPredictor.load(folder)
+    rng = np.random.default_rng(0)
+    x = predictor._mean + predictor._scale * rng.normal(size=(256, predictor.features))
+    fast, pipeline = [], []
+    for _ in range(rounds):
+        fast.append(1e3 * prediction_time(predictor, x, repeats))
+        start = time.perf_counter()
+        for row in x[np.arange(repeats // 10) % len(x)]:
+            predictor.pipeline.decision_function(row[None])
+        pipeline.append(1e3 * (time.perf_counter() - start) / (repeats // 10))
+    result = {
+        "predictor": str(folder),
+        "support_vectors": int(len(predictor._vectors)),
+        "features": predictor.features,
+        "budget": {"repeats": repeats, "rounds": rounds},
+        "ms_per_prediction": {"median": float(np.median(fast)), "rounds": fast},
+        "pipeline_ms_per_prediction": {"median": float(np.median(pipeline)), "rounds": pipeline},
+        "speedup_over_pipeline": float(np.median(pipeline) / np.median(fast)),
+        "target_ms": 0.2,
+    }
+    print(
+        f"{result['ms_per_prediction']['median']:.3f} ms per prediction "
+        f"({result['speedup_over_pipeline']:.1f}x the pipeline); target 0.2 ms"
+    )
+    write("assist_prediction_time.json", result)
+
+
 def main() -> None:
     from _common import RESULTS, write
 
@@ -71,7 +108,16 @@ def main() -> None:
     parser.add_argument("--design-samples", type=int, default=10_000)
     parser.add_argument("--design-steps", type=int, default=300_000)
     parser.add_argument("--runs", type=Path, default=Path("runs/assist-bench"))
+    parser.add_argument(
+        "--prediction-time",
+        action="store_true",
+        help="only time one prediction of the predictor (--predictor, else the shipped one): "
+        "fallsafe's float32 path against scikit-learn's pipeline, side by side",
+    )
     args = parser.parse_args()
+    if args.prediction_time:
+        time_predictions(args.predictor)
+        return
 
     design = f"{args.sensors}-{args.device}"
     result: dict = {"design": design, "thesis": THESIS, "magnitude_max_N": MAGNITUDE_MAX}
