@@ -50,13 +50,26 @@ THESIS = {
 TIMING = (0.1, 0.3, 0.6, 0.9)
 
 
-def time_predictions(folder: Path | None, repeats: int = 2000, rounds: int = 5) -> None:
-    """ms per prediction of one stacked reading, `FallPredictor.predicts_fall` against the
-    scikit-learn pipeline's `decision_function` on one row, interleaved `rounds` times."""
+def predictor_online(
+    folder: Path | None, repeats: int = 2000, rounds: int = 5, walks: int = 120
+) -> None:
+    """The predictor as the device runs it. (1) ms per prediction of one stacked reading,
+    `FallPredictor.predicts_fall` against the scikit-learn pipeline's `decision_function`
+    on one row, interleaved `rounds` times. (2) For `confirm` (fall predictions in a row
+    before it fires) of 1-8: false-alarm steps in 60 s of the default body's unpushed
+    walk, and on `walks` pushed walks of unseen bodies the falls missed, the median lead
+    time and the recovered walks fired on."""
     import numpy as np
     from _common import write
 
-    from fallsafe.methods.assist.predictor import FallPredictor, prediction_time
+    from fallsafe.methods.assist.predictor import (
+        FallPredictor,
+        PredictorConfig,
+        collect_rollouts,
+        false_alarms,
+        lead_times,
+        prediction_time,
+    )
     from fallsafe.policies import shipped
 
     folder = folder or shipped("assist/both-2d")
@@ -84,7 +97,32 @@ def time_predictions(folder: Path | None, repeats: int = 2000, rounds: int = 5) 
         f"{result['ms_per_prediction']['median']:.3f} ms per prediction "
         f"({result['speedup_over_pipeline']:.1f}x the pipeline); target 0.2 ms"
     )
-    write("assist_prediction_time.json", result)
+    config = PredictorConfig(**{**predictor.card["config"], "workers": 1})
+    start = time.perf_counter()
+    test = collect_rollouts(config, walks, test_bodies=True, log=lambda _: None)
+    sweep = {}
+    for confirm in (1, 2, 3, 5, 8):
+        predictor.confirm = confirm
+        sweep[str(confirm)] = {
+            "lead_time": lead_times(predictor, test),
+            "false_alarms": false_alarms(predictor, config),
+        }
+        s = sweep[str(confirm)]
+        print(
+            f"confirm {confirm}: false-alarm steps {s['false_alarms']['alarm_steps']} in 60 s, "
+            f"missed {s['lead_time']['falls_missed']} of {s['lead_time']['falls']} falls, "
+            f"median lead {s['lead_time']['median_lead_time_s']:.2f} s, fired on "
+            f"{s['lead_time']['recoveries_fired_on']} of {s['lead_time']['recoveries']} recoveries"
+        )
+    result["confirm_sweep"] = {
+        "walks": walks,
+        "bodies": "testing ranges",
+        "wall_time_s": time.perf_counter() - start,
+        "by_confirm": sweep,
+        "default_confirm": PredictorConfig().confirm,
+        "target_false_alarms_in_60_s": 0,
+    }
+    write("assist_predictor_online.json", result)
 
 
 def main() -> None:
@@ -109,14 +147,14 @@ def main() -> None:
     parser.add_argument("--design-steps", type=int, default=300_000)
     parser.add_argument("--runs", type=Path, default=Path("runs/assist-bench"))
     parser.add_argument(
-        "--prediction-time",
+        "--predictor-online",
         action="store_true",
-        help="only time one prediction of the predictor (--predictor, else the shipped one): "
-        "fallsafe's float32 path against scikit-learn's pipeline, side by side",
+        help="only the predictor (--predictor, else the shipped one) as the device runs it: "
+        "time of one prediction against scikit-learn's pipeline, and the confirm sweep",
     )
     args = parser.parse_args()
-    if args.prediction_time:
-        time_predictions(args.predictor)
+    if args.predictor_online:
+        predictor_online(args.predictor)
         return
 
     design = f"{args.sensors}-{args.device}"

@@ -9,6 +9,7 @@ from fallsafe.methods.assist.predictor import (
     PredictorConfig,
     Rollouts,
     _make_env,
+    confirmed,
     fit,
     label_samples,
     make_pipeline,
@@ -123,13 +124,30 @@ def test_online_updates_give_the_batch_answer_on_stacked_readings():
     rng = np.random.default_rng(1)
     x = rng.normal(0.0, 1.0, (300, 6))
     y = np.where(x[:, 0] + x[:, 4] > 1.0, FALLS, RECOVERS)
-    card = {"config": {"history": 3, "history_step": 2}}
+    card = {"config": {"history": 3, "history_step": 2, "confirm": 1}}
     predictor = FallPredictor(make_pipeline(C=10.0).fit(x, y), card)
     walk = rng.normal(0.0, 1.0, (40, 2))
     predictor.reset()
     online = [FALLS if predictor.update(r) else RECOVERS for r in walk]
     assert np.array_equal(online, predictor.predict_walk(walk))
     assert len(set(online)) == 2
+
+
+def test_the_predictor_fires_only_after_confirm_fall_predictions_in_a_row():
+    positive = np.array([1, 1, 0, 1, 1, 1, 1, 0, 1], dtype=bool)
+    assert confirmed(positive, 1).tolist() == positive.tolist()
+    assert confirmed(positive, 3).tolist() == [0, 0, 0, 0, 0, 1, 1, 0, 0]
+    rng = np.random.default_rng(2)
+    x = rng.normal(0.0, 1.0, (300, 2))
+    predictor = FallPredictor(
+        make_pipeline(C=10.0).fit(x, np.where(x[:, 0] > 0.0, FALLS, RECOVERS)),
+        {"config": {"confirm": 3}},
+    )
+    walk = np.array([[2.0, 0.0]] * 2 + [[-2.0, 0.0]] + [[2.0, 0.0]] * 4)  # falls, then not
+    predictor.reset()
+    online = [predictor.update(r) for r in walk]
+    assert online == [False, False, False, False, False, True, True]
+    assert predictor.fires_walk(walk).tolist() == online
 
 
 def test_saved_predictor_loads_back_the_same(fitted):

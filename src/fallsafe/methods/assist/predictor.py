@@ -41,6 +41,8 @@ from fallsafe.errors import FallsafeError
 from fallsafe.sim.push import Push
 
 FALLS, RECOVERS = 1, 0
+#: consecutive fall predictions (one per 20 ms control step) before the predictor fires
+DEFAULT_CONFIRM = 5
 PUSH_DURATION = 0.05  # s
 MODEL_FILE = "predictor.skops"
 CARD_FILE = "predictor.json"
@@ -62,6 +64,12 @@ class PredictorConfig(BaseModel):
     window_start: float = Field(0.2, ge=0.0, le=3.0, description="s after the push they start")
     history: int = Field(3, ge=1, le=20, description="readings stacked into one sample")
     history_step: int = Field(5, ge=1, le=50, description="control steps between them")
+    confirm: int = Field(
+        DEFAULT_CONFIRM,
+        ge=1,
+        le=50,
+        description="consecutive fall predictions before it fires (use only, not training)",
+    )
     unpushed_fraction: float = Field(
         0.1, ge=0.0, lt=1.0, description="share of samples taken before the push"
     )
@@ -205,6 +213,14 @@ def collect_rollouts(
     )
 
 
+def confirmed(positive: np.ndarray, confirm: int) -> np.ndarray:
+    """True where `positive` holds at this step and the `confirm - 1` before it."""
+    run = np.zeros(len(positive), dtype=int)
+    for i, value in enumerate(np.asarray(positive, dtype=bool)):
+        run[i] = (run[i - 1] + 1 if i else 1) if value else 0
+    return run >= confirm
+
+
 def stack_history(features: np.ndarray, history: int, step: int) -> np.ndarray:
     """Each row beside the rows `step`, 2 `step`, ... before it (`history` in all; before
     the first row, the first row), as one feature vector: (T, k) -> (T, history k)."""
@@ -265,6 +281,8 @@ class FallPredictor:
         config = card.get("config", {})
         self.history = int(config.get("history", 1))
         self.history_step = int(config.get("history_step", 1))
+        self.confirm = int(config.get("confirm", DEFAULT_CONFIRM))
+        self._run = 0  # consecutive fall predictions so far
         self._readings: deque[np.ndarray] = deque(maxlen=(self.history - 1) * self.history_step + 1)
         scaler, svm = pipeline.named_steps["scale"], pipeline.named_steps["svm"]
         self._mean, self._scale = scaler.mean_, scaler.scale_
@@ -292,17 +310,24 @@ class FallPredictor:
 
     def reset(self) -> None:
         self._readings.clear()
+        self._run = 0
 
     def update(self, reading: np.ndarray) -> bool:
-        """Take this step's reading; whether a fall is predicted now."""
+        """Take this step's reading; whether the predictor fires now: a fall predicted at
+        this step and the `confirm - 1` before it."""
         self._readings.append(np.asarray(reading, dtype=float))
         last = len(self._readings) - 1
         parts = [self._readings[max(last - j * self.history_step, 0)] for j in range(self.history)]
-        return self.predicts_fall(np.concatenate(parts))
+        self._run = self._run + 1 if self.predicts_fall(np.concatenate(parts)) else 0
+        return self._run >= self.confirm
 
     def predict_walk(self, readings: np.ndarray) -> np.ndarray:
-        """Labels of every step of one walk's readings, as `update` would give them."""
+        """Labels of every step of one walk's readings (each step's own prediction)."""
         return self.predict(stack_history(readings, self.history, self.history_step))
+
+    def fires_walk(self, readings: np.ndarray) -> np.ndarray:
+        """Whether the predictor fires at each step of one walk, as `update` would."""
+        return confirmed(self.predict_walk(readings) == FALLS, self.confirm)
 
     def predict(self, features: np.ndarray) -> np.ndarray:
         return self.pipeline.predict(np.asarray(features, dtype=float))
@@ -453,7 +478,7 @@ def lead_times(predictor: FallPredictor, rollouts: Rollouts) -> dict[str, Any]:
     leads, missed, fired_on_recovery = [], 0, 0
     for i, (feats, times) in enumerate(zip(rollouts.features, rollouts.times, strict=True)):
         after = times >= rollouts.onset[i] - 1e-9
-        fired = np.flatnonzero(after & (predictor.predict_walk(feats) == FALLS))
+        fired = np.flatnonzero(after & predictor.fires_walk(feats))
         if rollouts.falls[i]:
             if len(fired):
                 leads.append(float(rollouts.fall_time[i] - times[fired[0]]))
