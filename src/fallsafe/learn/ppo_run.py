@@ -97,6 +97,30 @@ class PPORun:
     def manifest_extra(self) -> dict[str, Any]:
         return {}
 
+    def iteration_row(self, row: dict[str, Any], ended: list[tuple[float, int, bool]]) -> str:
+        """Add the method's own figures to this iteration's curve row; text for its line."""
+        return ""
+
+    def after_iteration(self, model) -> None:
+        """Called after each iteration's row and checkpoint (a curriculum's step)."""
+
+    def state_extra(self) -> dict[str, Any]:
+        """The method's own state, saved with each checkpoint."""
+        return {}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Take back `state_extra` from a checkpoint, on a resume."""
+
+    def on_new_model(self) -> None:
+        """Called once a fresh run's env exists, before training starts."""
+
+    def metrics(self, last: list[dict[str, Any]]) -> dict[str, Any]:
+        """The manifest's metrics from the curve's last 5 rows."""
+        return {
+            "mean_return_last_5": _mean(last, "mean_return"),
+            "fell_last_5": _mean(last, "fell"),
+        }
+
     # --- lifecycle ----------------------------------------------------------------------
     def wall_time(self) -> float:
         return self.wall_before + time.perf_counter() - self._start
@@ -118,6 +142,7 @@ class PPORun:
                 fell=float(np.mean(fell)),
             )
             text += f" return {row['mean_return']:.1f} fell {row['fell']:.0%}"
+        text += self.iteration_row(row, ended)
         self.curve.append(row)
         self.log(text)
         if model.logger is not None:
@@ -126,6 +151,7 @@ class PPORun:
                     model.logger.record(f"fallsafe/{key}", row[key])
         if self.iteration % self.config.checkpoint_every == 0:
             self.save_checkpoint(model)
+        self.after_iteration(model)
 
     def save_checkpoint(self, model) -> None:
         state = {
@@ -135,6 +161,7 @@ class PPORun:
             "wall_time_s": self.wall_time(),
             "resumed_at": self.resumed_at,
             "config": self.config.model_dump(mode="json"),
+            **self.state_extra(),
         }
         save_checkpoint(self.checkpoint, model, state)
 
@@ -154,9 +181,11 @@ class PPORun:
             self.resumed_at = [*state.get("resumed_at", []), self.iteration]
             self.wall_before = state["wall_time_s"]
             model.set_random_seed(c.seed + 7919 * len(self.resumed_at))
+            self.restore(state)
             self.log(f"resuming at iteration {self.iteration}, {model.num_timesteps} steps")
             return model
         self.env = self.make_env(c.seed)
+        self.on_new_model()
         return PPO(
             "MlpPolicy",
             self.env,
@@ -203,10 +232,7 @@ class PPORun:
             "iterations": self.iteration,
             "wall_time_s": self.wall_time(),
             "resumed_at_iterations": self.resumed_at,
-            "metrics": {
-                "mean_return_last_5": _mean(last, "mean_return"),
-                "fell_last_5": _mean(last, "fell"),
-            },
+            "metrics": self.metrics(last),
             **self.manifest_extra(),
         }
         write_manifest(self.out, manifest)

@@ -14,27 +14,14 @@ from the last; SB3 logs to the console and to TensorBoard under `<out>/tensorboa
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 from pydantic import BaseModel, ConfigDict, Field
-from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import BaseCallback
 
 from fallsafe.bodies import human
-from fallsafe.learn.artifacts import (
-    load_checkpoint,
-    require_same_config,
-    run_checkpoint,
-    save_checkpoint,
-    save_model,
-    write_json,
-    write_manifest,
-)
+from fallsafe.learn.ppo_run import PPORun
 from fallsafe.learn.vec_env import BatchedVecEnv
 from fallsafe.tasks import HUMAN_WALK
 from fallsafe.tasks.human_walk import HumanWalk
@@ -105,53 +92,18 @@ def people(n: int = 15, seed: int = 0, split: str = "train") -> list[dict[str, f
     return human.sample_people(n, seed, split)
 
 
-class _Progress(BaseCallback):
-    def __init__(self, run: WalkingTraining):
-        super().__init__()
-        self.run = run
-        self._returns: np.ndarray | None = None
-        self._lengths: np.ndarray | None = None
-        self._ended: list[tuple[float, int]] = []
+class WalkingTraining(PPORun):
+    """One run: `run()` trains to `config.total_steps`, writes policy.zip and manifest.json.
 
-    def _on_step(self) -> bool:
-        rewards, dones = self.locals["rewards"], self.locals["dones"]
-        if self._returns is None:
-            self._returns, self._lengths = np.zeros(len(rewards)), np.zeros(len(rewards), int)
-        self._returns += rewards
-        self._lengths += 1
-        for i in np.flatnonzero(dones):
-            self._ended.append((float(self._returns[i]), int(self._lengths[i])))
-            self._returns[i], self._lengths[i] = 0.0, 0
-        return True
+    On `PPORun`'s lifecycle, with the body curriculum: from `body_sampling_from` steps on
+    (once episodes walk to their end often enough) most envs draw a new person each
+    episode, from ranges that widen over `body_widening_steps`."""
 
-    def _on_rollout_end(self) -> None:
-        self.run.end_iteration(self.model, self._ended)
-        self._ended = []
+    method = "human-walk"
+    task = HUMAN_WALK
 
-
-class WalkingTraining:
-    """One run: `run()` trains to `config.total_steps`, writes policy.zip and manifest.json."""
-
-    def __init__(
-        self,
-        config: WalkingConfig,
-        out: str | Path,
-        resume: bool = False,
-        log: Callable[[str], None] = print,
-        tensorboard: bool = True,
-    ):
-        self.config = config
-        self.out = Path(out)
-        self.log = log
-        self.tensorboard = tensorboard
-        self.checkpoint = run_checkpoint(self.out, resume)
-        self.resume = resume
-        self.curve: list[dict[str, Any]] = []
-        self.iteration = 0
-        self.resumed_at: list[int] = []
-        self.wall_before = 0.0
-        self._start = time.perf_counter()
-        self.env: BatchedVecEnv | None = None
+    def __init__(self, config: WalkingConfig, out: str | Path, resume: bool = False, **kw):
+        super().__init__(config, out, resume, **kw)
         self.bodies_from: int | None = None  # the step at which bodies began to be drawn
 
     def sample_bodies(self, steps: int) -> bool:
@@ -175,41 +127,53 @@ class WalkingTraining:
         env.max_episode_steps = int(round(self.config.episode_seconds / env.envs[0].dt)) + 1
         return env
 
-    def end_iteration(self, model, ended: list[tuple[float, int]]) -> None:
-        self.iteration += 1
-        row: dict[str, Any] = {
-            "iteration": self.iteration,
-            "steps": int(model.num_timesteps),
-            "wall_time_s": round(self.wall_time(), 1),
-            "episodes": len(ended),
-            "bodies_sampled": self.bodies_from is not None,
-            "body_spread": float(self.env.envs[-1].body_spread),
-        }
+    def task_kwargs(self) -> dict[str, Any]:
+        return task_kwargs(self.config, self.bodies_from is not None)
+
+    def iteration_row(self, row: dict[str, Any], ended: list[tuple[float, int, bool]]) -> str:
+        row.update(
+            bodies_sampled=self.bodies_from is not None,
+            body_spread=float(self.env.envs[-1].body_spread),
+        )
+        text = ""
         if ended:
-            returns, lengths = zip(*ended, strict=True)
             dt = self.env.envs[0].dt
-            row.update(
-                mean_return=float(np.mean(returns)),
-                mean_seconds=float(np.mean(lengths) * dt),
-                survived=float(np.mean(np.array(lengths) * dt >= self.config.episode_seconds - dt)),
-            )
-        self.curve.append(row)
-        text = f"iter {self.iteration} steps {row['steps']} ({row['wall_time_s']:.0f} s)"
-        if ended:
-            text += (
-                f" return {row['mean_return']:.1f} walked {row['mean_seconds']:.1f} s "
-                f"survived {row['survived']:.0%}"
-            )
+            lengths = np.array([length for _, length, _ in ended])
+            row["survived"] = float(np.mean(lengths * dt >= self.config.episode_seconds - dt))
+            text = f" walked {row['mean_seconds']:.1f} s survived {row['survived']:.0%}"
         if self.bodies_from is not None:
             text += f" body spread {row['body_spread']:.2f}"
-        self.log(text)
-        if self.iteration % self.config.checkpoint_every == 0:
-            self.save_checkpoint(model)
+        return text
+
+    def after_iteration(self, model) -> None:
         self._widen_bodies(int(model.num_timesteps))
         if self.bodies_from is None and self.sample_bodies(model.num_timesteps):
             self.bodies_from = int(model.num_timesteps)
             self._draw_bodies()
             self.log(f"from {model.num_timesteps} steps on, episodes draw new bodies")
+
+    def on_new_model(self) -> None:
+        if self.sample_bodies(0):
+            self.bodies_from = 0
+            self._draw_bodies()
+
+    def state_extra(self) -> dict[str, Any]:
+        return {"bodies_from": self.bodies_from}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        self.bodies_from = state.get("bodies_from")
+        if self.bodies_from is not None:
+            self._draw_bodies()
+
+    def metrics(self, last: list[dict[str, Any]]) -> dict[str, Any]:
+        return {
+            "mean_return_last_5": _mean(last, "mean_return"),
+            "mean_seconds_last_5": _mean(last, "mean_seconds"),
+            "survived_last_5": _mean(last, "survived"),
+        }
+
+    def manifest_extra(self) -> dict[str, Any]:
+        return {"bodies_from_step": self.bodies_from}
 
     def _draw_bodies(self) -> None:
         """The curriculum's switch: from now on most envs draw a new person every episode;
@@ -222,103 +186,12 @@ class WalkingTraining:
     def _widen_bodies(self, steps: int) -> None:
         """The drawn bodies' ranges grow from the default body to the full training ranges
         over `body_widening_steps` (all at once if 0): an abrupt switch to every body
-        undid a gait learnt on one (run C: episodes fell from 8.1 s to 1.3 s)."""
+        undid a gait learnt on one (episodes fell from 8.1 s to 1.3 s)."""
         if self.bodies_from is None:
             return
         span = self.config.body_widening_steps
         spread = 1.0 if span == 0 else min(1.0, (steps - self.bodies_from) / span)
         self.env.set_attr("body_spread", float(spread))
-
-    def save_checkpoint(self, model) -> None:
-        state = {
-            "iteration": self.iteration,
-            "num_timesteps": int(model.num_timesteps),
-            "curve": self.curve,
-            "wall_time_s": self.wall_time(),
-            "resumed_at": self.resumed_at,
-            "bodies_from": self.bodies_from,
-            "config": self.config.model_dump(),
-        }
-        save_checkpoint(self.checkpoint, model, state)
-
-    def wall_time(self) -> float:
-        return self.wall_before + time.perf_counter() - self._start
-
-    def _model(self):
-        c = self.config
-        if self.resume:
-            self.env = self.make_env(c.seed + 7919)
-            model, state = load_checkpoint(self.checkpoint, PPO, self.env)
-            require_same_config(self.checkpoint, state.get("config", {}), c, "total_steps")
-            self.iteration, self.curve = state["iteration"], state["curve"]
-            self.resumed_at = [*state.get("resumed_at", []), self.iteration]
-            self.wall_before = state["wall_time_s"]
-            model.set_random_seed(c.seed + 7919 * len(self.resumed_at))
-            self.bodies_from = state.get("bodies_from")
-            if self.bodies_from is not None:
-                self._draw_bodies()
-            self.log(f"resuming at iteration {self.iteration}, {model.num_timesteps} steps")
-            return model
-        self.env = self.make_env(c.seed)
-        if self.sample_bodies(0):
-            self.bodies_from = 0
-            self._draw_bodies()
-        return PPO(
-            "MlpPolicy",
-            self.env,
-            learning_rate=c.learning_rate,
-            n_steps=c.n_steps,
-            batch_size=c.minibatch,
-            n_epochs=c.epochs,
-            gamma=c.gamma,
-            gae_lambda=c.gae_lambda,
-            policy_kwargs={
-                "net_arch": list(c.net),
-                "log_std_init": c.init_log_std,
-                "activation_fn": torch.nn.Tanh,
-            },
-            tensorboard_log=str(self.out / "tensorboard") if self.tensorboard else None,
-            seed=c.seed,
-            device="cpu",
-            verbose=0,
-        )
-
-    def run(self) -> dict[str, Any]:
-        torch.set_num_threads(1)
-        model = self._model()
-        remaining = self.config.total_steps - model.num_timesteps
-        if remaining > 0:
-            model.learn(
-                remaining,
-                callback=_Progress(self),
-                reset_num_timesteps=False,
-                tb_log_name="ppo",
-            )
-        self.save_checkpoint(model)
-        save_model(model, self.out / "policy.zip")
-        write_json(self.out / "curve.json", self.curve)
-        last = [r for r in self.curve if "mean_return" in r][-5:]
-        manifest = {
-            "method": "human-walk",
-            "task": HUMAN_WALK,
-            "task_kwargs": task_kwargs(self.config, self.bodies_from is not None),
-            "bodies_from_step": self.bodies_from,
-            "algorithm": "PPO",
-            "config": self.config.model_dump(),
-            "seed": self.config.seed,
-            "steps": int(model.num_timesteps),
-            "iterations": self.iteration,
-            "wall_time_s": self.wall_time(),
-            "resumed_at_iterations": self.resumed_at,
-            "metrics": {
-                "mean_return_last_5": _mean(last, "mean_return"),
-                "mean_seconds_last_5": _mean(last, "mean_seconds"),
-                "survived_last_5": _mean(last, "survived"),
-            },
-        }
-        write_manifest(self.out, manifest)
-        self.env.close()
-        return manifest
 
 
 def _mean(rows: list[dict[str, Any]], key: str) -> float | None:
