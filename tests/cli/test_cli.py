@@ -315,3 +315,30 @@ def test_a_garbage_binary_model_is_one_line_without_mujocos_warning(tmp_path, ca
     assert exit_info.value.code == 2
     assert "is not a MuJoCo binary model (.mjb)" in err and len(err.strip().splitlines()) == 1
     assert "WARNING" not in out + err
+
+
+def test_set_reaches_every_setting_nested_ones_too_and_named_flags_win(tmp_path):
+    from fallsafe.cli.train import _config
+    from fallsafe.methods.balance.config import BalanceConfig
+
+    path = tmp_path / "c.yaml"
+    path.write_text("seed: 4\nnet: [8, 8]\n")
+    sets = ["net=[16, 16]", "pushes.magnitude_high=60", "adaptive.k_low=0.7", "seed=5"]
+    cfg = _config(BalanceConfig, path, {"seed": 6}, sets)
+    assert cfg.net == [16, 16] and cfg.pushes.magnitude_high == 60.0
+    assert cfg.adaptive.k_low == 0.7 and cfg.pushes.magnitude_low == 1.0  # the rest kept
+    assert cfg.seed == 6  # file < --set < the named flag
+
+
+@pytest.mark.parametrize(
+    ("value", "match"),
+    [
+        ("colour=red", "unknown key 'colour'; allowed keys: problem"),
+        ("seed", "--set 'seed': expected KEY=VALUE"),
+        ("seed.x=1", "seed = {'x': 1}: Input should be a valid integer"),
+        ("total_steps=-5", "total_steps = -5"),
+    ],
+)
+def test_bad_set_values_are_one_line(fails, tmp_path, value, match):
+    fails(["train", "balance", "--set", value, "--out", str(tmp_path / "r")], match)
+    assert not (tmp_path / "r").exists()

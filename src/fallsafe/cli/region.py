@@ -34,17 +34,18 @@ def _range(text: str, name: str) -> tuple[float, float]:
     return lo, hi
 
 
-def _task_args(items: list[str]) -> dict[str, Any]:
+def _task_args(items: list[str], flag: str = "--task-arg") -> dict[str, Any]:
+    """KEY=VALUE items as a mapping, each value read as YAML (a number, a word, a list)."""
     out = {}
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key:
-            raise FallsafeError(f"--task-arg '{item}': expected KEY=VALUE, e.g. actuation=torque")
+            raise FallsafeError(f"{flag} '{item}': expected KEY=VALUE, e.g. seed=3")
         try:
             out[key] = yaml.safe_load(value)
         except yaml.YAMLError:
             raise FallsafeError(
-                f"--task-arg '{item}': the value is not YAML (a number, a word, [a, b] ...)"
+                f"{flag} '{item}': the value is not YAML (a number, a word, [a, b] ...)"
             ) from None
     return out
 

@@ -18,12 +18,30 @@ train_app = typer.Typer(
 )
 
 
-def _config(cls: type[BaseModel], path: Path | None, overrides: dict[str, Any]):
-    """`cls` from the YAML file at `path` (if any) with the flags that were given on top;
-    invalid settings end in one line naming the field."""
-    from fallsafe.cli.region import _read_yaml
+SET_HELP = "any setting KEY=VALUE (docs/<method>.md lists them; a.b=V for nested ones)"
+
+
+def _config(
+    cls: type[BaseModel],
+    path: Path | None,
+    overrides: dict[str, Any],
+    sets: list[str] | None = None,
+):
+    """`cls` from the YAML file at `path` (if any), then the `--set KEY=VALUE` settings,
+    then the named flags that were given; invalid settings end in one line naming the
+    field."""
+    from fallsafe.cli.region import _read_yaml, _task_args
 
     settings = _read_yaml(path) if path else {}
+    for key, value in _task_args(sets or [], flag="--set").items():
+        *parents, leaf = key.split(".")
+        node = settings
+        for part in parents:
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise FallsafeError(f"--set {key}: '{part}' is not a group of settings")
+            node = child
+        node[leaf] = value
     settings.update({k: v for k, v in overrides.items() if v is not None})
     try:
         return cls(**settings)
@@ -34,6 +52,7 @@ def _config(cls: type[BaseModel], path: Path | None, overrides: dict[str, Any]):
 @train_app.command("balance")
 def balance(
     config: Path = typer.Option(None, "--config", help="YAML file of settings"),
+    sets: list[str] = typer.Option(None, "--set", help=SET_HELP),
     problem: str = typer.Option(None, help="postural or stepping [postural]"),
     method: str = typer.Option(None, help="naive, uniform or adaptive [adaptive]"),
     algorithm: str = typer.Option(None, help="ppo or trpo [ppo]"),
@@ -64,7 +83,7 @@ def balance(
         "n_envs": envs,
         "seed": seed,
     }
-    cfg = _config(BalanceConfig, config, overrides)
+    cfg = _config(BalanceConfig, config, overrides, sets)
     if thesis_budget:
         cfg = thesis_full_budget(cfg)
     out = out or Path("runs/balance") / f"{cfg.problem}-{cfg.method}-s{cfg.seed}"
@@ -83,6 +102,7 @@ def balance(
 @train_app.command("falling")
 def falling(
     config: Path = typer.Option(None, "--config", help="YAML file of settings"),
+    sets: list[str] = typer.Option(None, "--set", help=SET_HELP),
     iterations: int = typer.Option(None, help="training iterations [1000]"),
     seed: int = typer.Option(None, help="seed [0]"),
     out: Path = typer.Option(None, help="run folder [runs/falling/mixture-sSEED]"),
@@ -99,7 +119,7 @@ def falling(
     from fallsafe.methods.falling.config import FallingConfig
     from fallsafe.methods.falling.train import FallingTraining
 
-    cfg = _config(FallingConfig, config, {"iterations": iterations, "seed": seed})
+    cfg = _config(FallingConfig, config, {"iterations": iterations, "seed": seed}, sets)
     out = out or Path("runs/falling") / f"mixture-s{cfg.seed}"
     print(f"training falling (mixture of actor-critics): {cfg.iterations} iterations -> {out}")
     manifest = FallingTraining(cfg, out, resume=resume).run()
@@ -114,6 +134,7 @@ def falling(
 @train_app.command("transfer")
 def transfer(
     config: Path = typer.Option(None, "--config", help="YAML file of settings"),
+    sets: list[str] = typer.Option(None, "--set", help=SET_HELP),
     task: str = typer.Option(None, help="cartpole, hopper or walker2d [cartpole]"),
     method: str = typer.Option(None, help="eap, dr or up [eap]"),
     steps: int = typer.Option(None, help="budget in environment steps [per task]"),
@@ -141,7 +162,7 @@ def transfer(
     overrides = {"task": task, "method": method, "total_steps": steps, "horizon": horizon,
                  "error": error, "seed": seed, "reference": reference,
                  "observable": observable.split(",") if observable else None}  # fmt: skip
-    cfg = _config(TransferConfig, config, overrides)
+    cfg = _config(TransferConfig, config, overrides, sets)
     out = out or Path("runs/transfer") / f"{cfg.task}-{cfg.method}-s{cfg.seed}"
     print(f"training transfer ({cfg.task}, {cfg.method}): {cfg.total_steps} steps -> {out}")
     manifest = TransferTraining(cfg, out, resume=resume).run()
@@ -156,6 +177,7 @@ def transfer(
 @train_app.command("human-walk")
 def human_walk(
     config: Path = typer.Option(None, "--config", help="YAML file of settings"),
+    sets: list[str] = typer.Option(None, "--set", help=SET_HELP),
     steps: int = typer.Option(None, help="environment steps of training [30000000]"),
     envs: int = typer.Option(None, help="copies of the task stepped together [16]"),
     seed: int = typer.Option(None, help="seed [0]"),
@@ -172,7 +194,7 @@ def human_walk(
     """
     from fallsafe.methods.assist import WalkingConfig, WalkingTraining
 
-    cfg = _config(WalkingConfig, config, {"total_steps": steps, "n_envs": envs, "seed": seed})
+    cfg = _config(WalkingConfig, config, {"total_steps": steps, "n_envs": envs, "seed": seed}, sets)
     out = out or Path("runs/human-walk") / f"s{cfg.seed}"
     print(f"training human-walk: {cfg.total_steps} steps -> {out}")
     manifest = WalkingTraining(cfg, out, resume=resume).run()
@@ -185,6 +207,7 @@ def human_walk(
 @train_app.command("fall-predictor")
 def fall_predictor(
     config: Path = typer.Option(None, "--config", help="YAML file of settings"),
+    sets: list[str] = typer.Option(None, "--set", help=SET_HELP),
     sensors: str = typer.Option(None, help="imu, encoders or both [both]"),
     device: str = typer.Option(None, help="the device's actuation, 2d or 3d [2d]"),
     samples: int = typer.Option(None, help="training samples [50000]"),
@@ -215,6 +238,7 @@ def fall_predictor(
             "workers": workers,
             "seed": seed,
         },
+        sets,
     )
     out = out or Path("runs/fall-predictor") / f"{cfg.sensors}-{cfg.actuation}"
     check_out_folder(out)
@@ -233,6 +257,7 @@ def fall_predictor(
 @train_app.command("recovery")
 def recovery(
     config: Path = typer.Option(None, "--config", help="YAML file of settings"),
+    sets: list[str] = typer.Option(None, "--set", help=SET_HELP),
     device: str = typer.Option(None, help="the device's actuation, 2d or 3d [2d]"),
     sensors: str = typer.Option(None, help="imu, encoders or both [both]"),
     steps: int = typer.Option(None, help="environment steps of training [1000000]"),
@@ -262,7 +287,7 @@ def recovery(
     }
     if predictor is not None:
         overrides.update(predictor=predictor, switch="predictor")
-    cfg = _config(RecoveryConfig, config, overrides)
+    cfg = _config(RecoveryConfig, config, overrides, sets)
     out = out or Path("runs/recovery") / f"{cfg.sensors}-{cfg.actuation}-s{cfg.seed}"
     check_out_folder(out)
     print(f"training recovery ({cfg.sensors}-{cfg.actuation}): {cfg.total_steps} steps -> {out}")
@@ -277,6 +302,7 @@ def recovery(
 @train_app.command("relay")
 def relay(
     config: Path = typer.Option(None, "--config", help="YAML file of settings"),
+    sets: list[str] = typer.Option(None, "--set", help=SET_HELP),
     task: str = typer.Option(None, help="relay task id [fallsafe/CartpoleSwingUp-v0]"),
     method: str = typer.Option(None, help="auto, manual, nr, cl or one [auto]"),
     steps_per_node: int = typer.Option(None, help="PPO steps per training round [150000]"),
@@ -321,7 +347,7 @@ def relay(
         "switch": switch,
         "seed": seed,
     }
-    cfg = _config(RelayConfig, config, overrides)
+    cfg = _config(RelayConfig, config, overrides, sets)
     name = cfg.task.split("/")[-1].removesuffix("-v0").lower()
     out = out or Path("runs/relay") / f"{name}-{cfg.method}-s{cfg.seed}"
     print(f"training relay {cfg.method} on {cfg.task} -> {out}")
