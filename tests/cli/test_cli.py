@@ -219,6 +219,7 @@ def test_installed_command_prints_no_traceback(tmp_path):
         ("stepping", ["PD", "LQR", "LQR + stepping", "LQR + stepping + residual"], 5),
     ],
 )
+@pytest.mark.slow
 def test_demo_balance_compares_pd_lqr_and_the_shipped_residual(
     problem, agents, directions, tmp_path, capsys
 ):
@@ -263,6 +264,7 @@ def test_ctrl_c_exits_130_with_one_line(monkeypatch, capsys, tmp_path):
     assert len(err) == 1 and err[0].startswith("interrupted: fallsafe evaluate region")
 
 
+@pytest.mark.slow
 def test_ctrl_c_during_training_names_the_last_checkpoint(monkeypatch, capsys, tmp_path):
     import fallsafe.methods.falling.train as falling
 

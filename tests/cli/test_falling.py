@@ -19,6 +19,7 @@ def policy(tmp_path):
     return path
 
 
+@pytest.mark.slow
 def test_evaluate_falling_writes_the_comparison(policy, tmp_path, capsys):
     out = tmp_path / "eval"
     main(["evaluate", "falling", "--policy", str(policy), "--states", "4", "--out", str(out)])

@@ -1,8 +1,11 @@
 import json
 
+import pytest
+
 from fallsafe.cli import main
 
 
+@pytest.mark.slow
 def test_train_transfer_writes_a_policy_and_its_zero_shot_returns(tmp_path, capsys):
     out = tmp_path / "run"
     main(["train", "transfer", "--task", "cartpole", "--method", "dr", "--steps", "8192",

@@ -19,6 +19,7 @@ def test_results_come_back_in_job_order_with_any_number_of_workers():
     assert list(run_jobs(_square, jobs, workers=2)) == [x * x for x in jobs]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("to_group", [True, False])
 def test_ctrl_c_ends_the_workers_at_once_and_prints_one_line(tmp_path, to_group):
     """SIGINT to the whole process group (a terminal's Ctrl-C) or to the command alone (a

@@ -35,6 +35,7 @@ def test_polygon_area():
     assert polygon_area([0, 90], [1, 1], closed=False) == pytest.approx(0.5)
 
 
+@pytest.mark.slow
 def test_same_seed_gives_the_same_region_with_one_and_two_workers():
     one = evaluate_region(RegionConfig(**QUICK, workers=1, seed=3))
     again = evaluate_region(RegionConfig(**QUICK, workers=1, seed=3))
@@ -105,6 +106,7 @@ def test_model_file_agent(tmp_path):
     assert result.max_force_N[0] == pytest.approx(result.max_force_N[1], abs=2.0)
 
 
+@pytest.mark.slow
 def test_ray_gives_the_same_region():
     local = evaluate_region(RegionConfig(**QUICK, workers=1))
     ray = evaluate_region(RegionConfig(**QUICK, ray="auto"))

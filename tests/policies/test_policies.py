@@ -53,6 +53,7 @@ def test_names_that_are_not_shipped_or_cannot_act_are_refused():
         make_controller("falling/mixture", env)
 
 
+@pytest.mark.slow
 def test_policies_list_and_show_commands():
     run = [sys.executable, "-m", "fallsafe"]
     listed = subprocess.run([*run, "policies", "list"], capture_output=True, text=True)

@@ -15,6 +15,7 @@ def _red_fraction_in_centre(frame: np.ndarray) -> float:
     return float(red.mean())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["fallsafe/ComanStand-v0", "fallsafe/HumanWalk-v0"])
 def test_the_camera_keeps_the_body_in_the_middle_of_the_frame(task):
     """Paint the agent red: its pixels fill the frame's centre at the start and 1 s on."""
@@ -38,6 +39,7 @@ def test_the_push_is_drawn_while_it_acts():
     assert during and min(during) > 0.001 and max(before) < 0.0005
 
 
+@pytest.mark.slow
 def test_record_writes_a_playable_mp4_and_reports_the_fall(tmp_path, capsys):
     import imageio_ffmpeg
 

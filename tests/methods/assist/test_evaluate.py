@@ -26,6 +26,7 @@ def device(tmp_path_factory):
     return root / "policy", root / "predictor"
 
 
+@pytest.mark.slow
 def test_device_evaluation_writes_both_regions_and_their_ratio(device, tmp_path):
     policy, predictor = device
     report = evaluate_device(

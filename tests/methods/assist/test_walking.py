@@ -38,6 +38,7 @@ def _returns(model, seeds=range(8)) -> float:
     return float(np.mean(total))
 
 
+@pytest.mark.slow
 def test_training_learns_to_imitate_longer(tmp_path):
     """80k steps (about a minute): the policy earns more imitation reward from the same
     start states than the untrained one, which tracks the bare reference and falls."""

@@ -20,6 +20,7 @@ TINY = dict(
 )
 
 
+@pytest.mark.slow
 def test_a_run_ships_policy_manifest_and_curve(tmp_path):
     manifest = BalanceTraining(BalanceConfig(**TINY), tmp_path, log=lambda s: None).run()
     saved = json.loads((tmp_path / "manifest.json").read_text())
@@ -45,6 +46,7 @@ def test_a_run_ships_policy_manifest_and_curve(tmp_path):
     assert not [p for p in tmp_path.iterdir() if "eval_policy" in p.name]
 
 
+@pytest.mark.slow
 def test_stepping_problem_sets_its_own_pushes_and_protocol(tmp_path):
     config = BalanceConfig(problem="stepping", method="adaptive", **TINY)
     assert (config.pushes.magnitude_low, config.pushes.magnitude_high) == (41.0, 81.0)
@@ -77,6 +79,7 @@ def test_a_config_file_and_the_problem_flag_merge_with_the_problems_defaults(tmp
         _config(BalanceConfig, path, {})
 
 
+@pytest.mark.slow
 def test_resume_continues_from_the_checkpoint(tmp_path):
     BalanceTraining(BalanceConfig(**TINY), tmp_path, log=lambda s: None).run()
     with pytest.raises(FallsafeError, match="holds a checkpoint"):
@@ -93,6 +96,7 @@ def test_resume_continues_from_the_checkpoint(tmp_path):
     assert manifest["steps"] == 1024 and manifest["resumed_at_iterations"] == [2, 2]
 
 
+@pytest.mark.slow
 def test_resume_needs_a_checkpoint_and_survives_a_crash_mid_save(tmp_path):
     with pytest.raises(FallsafeError, match="holds no checkpoint"):
         BalanceTraining(BalanceConfig(**TINY), tmp_path / "none", resume=True)
@@ -105,6 +109,7 @@ def test_resume_needs_a_checkpoint_and_survives_a_crash_mid_save(tmp_path):
     assert manifest["steps"] == 512 and (tmp_path / "checkpoint" / "model.zip").is_file()
 
 
+@pytest.mark.slow
 def test_a_corrupt_checkpoint_is_named(tmp_path):
     BalanceTraining(BalanceConfig(**TINY), tmp_path, log=lambda s: None).run()
     (tmp_path / "checkpoint" / "model.zip").write_bytes(b"not a zip")
@@ -115,6 +120,7 @@ def test_a_corrupt_checkpoint_is_named(tmp_path):
         BalanceTraining(BalanceConfig(**TINY), tmp_path, resume=True).run()
 
 
+@pytest.mark.slow
 def test_adaptive_sampler_state_is_checkpointed(tmp_path):
     run = BalanceTraining(BalanceConfig(**TINY), tmp_path, log=lambda s: None)
     run.run()
@@ -155,6 +161,7 @@ def _survival_time(policy_folder, seeds=range(6)) -> float:
     return float(np.mean(times))
 
 
+@pytest.mark.slow
 def test_tiny_training_learns_to_stand_where_pd_alone_falls(tmp_path):
     # PD tracking alone topples in about 1.6 s; 60k steps of PPO learn to stand the 3 s.
     config = BalanceConfig(

@@ -15,6 +15,7 @@ TINY = dict(
 )
 
 
+@pytest.mark.slow
 def test_short_training_beats_the_untrained_mixture_on_the_same_states(tmp_path):
     config = FallingConfig(
         iterations=30, updates_per_iteration=100, temperature_iterations=10,
@@ -32,6 +33,7 @@ def test_short_training_beats_the_untrained_mixture_on_the_same_states(tmp_path)
     MixtureOfActorCritics.load(tmp_path / "policy.pt")
 
 
+@pytest.mark.slow
 def test_resumed_run_ends_where_the_uninterrupted_one_does(tmp_path):
     short = dict(updates_per_iteration=5, eval_every=2, checkpoint_every=2, **TINY)
     FallingTraining(FallingConfig(iterations=4, **short), tmp_path / "whole", log=print).run()
@@ -49,6 +51,7 @@ def test_resumed_run_ends_where_the_uninterrupted_one_does(tmp_path):
     assert torch.allclose(a.unit_actions(x), b.unit_actions(x))
 
 
+@pytest.mark.slow
 def test_checkpoint_rules(tmp_path):
     config = FallingConfig(iterations=2, updates_per_iteration=2, **TINY)
     with pytest.raises(FallsafeError, match="no checkpoint"):

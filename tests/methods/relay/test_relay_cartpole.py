@@ -44,6 +44,7 @@ def _run_killed(monkeypatch, config, out, method: str, killed) -> None:
     monkeypatch.setattr(RelayTraining, method, real)
 
 
+@pytest.mark.slow
 def test_auto_grows_a_chain_toward_the_task_start_and_resumes(tmp_path):
     """Two nodes: the root from the easy start, a child from the start that discovery
     found in the root's good zone; the graph, thresholds and zones are saved after each
@@ -84,6 +85,7 @@ def test_auto_grows_a_chain_toward_the_task_start_and_resumes(tmp_path):
     assert extended["config"]["max_nodes"] == 2
 
 
+@pytest.mark.slow
 def test_auto_killed_after_two_nodes_resumes_with_the_third(tmp_path, monkeypatch):
     """Resumed with two nodes saved, AUTO keeps them and grows the chain from the last:
     the third node is node 1's child and the samples carry on from the checkpoint."""
@@ -99,6 +101,7 @@ def test_auto_killed_after_two_nodes_resumes_with_the_third(tmp_path, monkeypatc
     assert manifest["steps"] > before["samples"]
 
 
+@pytest.mark.slow
 def test_a_node_killed_between_rounds_resumes_after_them(tmp_path, monkeypatch):
     """Killed after the first of a node's three rounds, the resumed run trains that node's
     two rounds left (not three afresh), from the saved policy and the start it had."""
@@ -138,6 +141,7 @@ def test_a_chain_that_succeeded_adds_no_node_when_a_resume_allows_more(tmp_path,
     assert RelayTraining(config, out, resume=True, log=lambda _: None).run()["nodes"] == 1
 
 
+@pytest.mark.slow
 def test_baselines_take_the_auto_runs_sequence(tmp_path):
     auto = tmp_path / "auto"
     RelayTraining(RelayConfig(**TINY), auto, log=lambda _: None).run()
@@ -175,6 +179,7 @@ def test_baselines_take_the_auto_runs_sequence(tmp_path):
     assert [n.samples for n in nr_graph.nodes] == [n.samples for n in auto_graph.nodes]
 
 
+@pytest.mark.slow
 def test_one_resumes_after_the_quarters_it_finished(tmp_path, monkeypatch):
     """Killed after two of its four quarters, ONE resumes from the saved policy and trains
     only the two left: the curve keeps the rows done before and the samples add up."""
@@ -192,6 +197,7 @@ def test_one_resumes_after_the_quarters_it_finished(tmp_path, monkeypatch):
     assert manifest["steps"] == 4 * quarter
 
 
+@pytest.mark.slow
 def test_manual_trains_through_the_tasks_own_subtasks(tmp_path, monkeypatch):
     """Without manual_starts, MANUAL's nodes start where the task's subtasks say, each the
     child of the one before; a task without subtasks, or starts of the wrong size, are
@@ -221,6 +227,7 @@ def test_manual_trains_through_the_tasks_own_subtasks(tmp_path, monkeypatch):
     assert not (tmp_path / "w").exists() and not (tmp_path / "x").exists()
 
 
+@pytest.mark.slow
 def test_humanoid_manual_graph_walks_in_plane_then_returns_to_it(tmp_path):
     """The humanoid's MANUAL graph: the root from the sagittal plane's start, its child
     from the task's off-plane start handing over into the root's zone; the run's
@@ -240,6 +247,7 @@ def test_humanoid_manual_graph_walks_in_plane_then_returns_to_it(tmp_path):
 @pytest.mark.parametrize(
     ("rates", "rounds", "trained"), [([0.0, 0.5, 0.9], 4, 3), ([0.0, 0.0, 0.0], 2, 2)]
 )
+@pytest.mark.slow
 def test_a_node_trains_until_it_solves_its_start(tmp_path, monkeypatch, rates, rounds, trained):
     """A node trains steps_per_node at a time until node_success of its checks succeed,
     at most node_rounds times (no check after the last)."""
@@ -252,6 +260,7 @@ def test_a_node_trains_until_it_solves_its_start(tmp_path, monkeypatch, rates, r
     assert len(list(checks)) == len(rates) - min(trained, rounds - 1)
 
 
+@pytest.mark.slow
 def test_a_child_out_of_reach_of_its_start_retries_halfway_to_its_parent(tmp_path, monkeypatch):
     """AUTO's child solving under half of node_success moves its start halfway back to its
     parent's and trains again, warm-started (killed after its first retry's round, the
@@ -283,6 +292,7 @@ def test_a_child_out_of_reach_of_its_start_retries_halfway_to_its_parent(tmp_pat
     assert 0 < moved < 0.4 * first
 
 
+@pytest.mark.slow
 def test_node_success_counts_handovers_and_its_steps(tmp_path):
     """A child's check succeeds where its episodes end in the parent's good zone; the
     checks' steps count in the run's samples."""

@@ -1,5 +1,6 @@
 import gymnasium as gym
 import numpy as np
+import pytest
 
 from fallsafe.methods.relay import RelayGraph
 from fallsafe.methods.relay.graph import run_episodes
@@ -23,6 +24,7 @@ def test_shipped_cartpole_graph_swings_up_and_balances_from_hanging():
     assert relayed["mean_return"] > 100.0 > 10 * max(still["mean_return"], 1.0)
 
 
+@pytest.mark.slow
 def test_two_nodes_of_the_shipped_graph_succeed_from_more_starts_than_the_root_alone():
     """The shipped cart-pole graph's root and first child, as a two-node graph, solve more
     of the 20 starts drawn from the child's distribution (the pole about 20 deg off and

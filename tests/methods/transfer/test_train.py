@@ -16,6 +16,7 @@ def _config(**kw):
     return TransferConfig(**{**base, **kw})
 
 
+@pytest.mark.slow
 def test_dr_training_beats_the_untrained_policy_on_the_same_environments(tmp_path):
     run = TransferTraining(_config(method="dr", total_steps=30_000), tmp_path, **QUIET)
     untrained = run.new_model(run.venv_for("learn"))
@@ -30,6 +31,7 @@ def test_dr_training_beats_the_untrained_policy_on_the_same_environments(tmp_pat
     assert manifest["steps"] <= 30_000 and manifest["error_steps"] == 0
 
 
+@pytest.mark.slow
 def test_eap_counts_its_error_samples_and_ships_its_error_function(tmp_path):
     config = _config(method="eap", total_steps=20_000, error_samples=64)
     manifest = TransferTraining(config, tmp_path, **QUIET).run()
@@ -42,6 +44,7 @@ def test_eap_counts_its_error_samples_and_ships_its_error_function(tmp_path):
     assert curve[-1]["steps"] > curve[0]["steps"]
 
 
+@pytest.mark.slow
 def test_same_seed_same_result(tmp_path):
     a = TransferTraining(_config(method="up", total_steps=4096, rounds=1), tmp_path / "a", **QUIET)
     b = TransferTraining(_config(method="up", total_steps=4096, rounds=1), tmp_path / "b", **QUIET)
@@ -51,6 +54,7 @@ def test_same_seed_same_result(tmp_path):
     )
 
 
+@pytest.mark.slow
 def test_killed_eap_run_resumes_from_its_checkpoint(tmp_path, monkeypatch):
     config = _config(method="eap", total_steps=20_000, error_samples=64, rounds=3)
     saves = {"n": 0}
