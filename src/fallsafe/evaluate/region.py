@@ -65,8 +65,9 @@ def make_controller(name: str, env: PushableEnv, seed: int = 0):
     from fallsafe.learn.policy import load_policy
 
     if policies.is_shipped(name) and not Path(name).exists():
-        method = str(policies.card(name).get("method"))
-        if policies.card(name).get("task") is None or method.startswith("transfer"):
+        card = policies.card(name)
+        method = str(card.get("method"))
+        if card.get("task") is None or method.startswith("transfer"):
             raise FallsafeError(
                 f"shipped policy '{name}' ({method}) does not act on a task's observation "
                 "alone; expected a balance, walking or relay policy"
