@@ -9,7 +9,9 @@ from hypothesis import strategies as st
 from fallsafe.cli import main
 
 BAD_FLOATS = ["nan", "inf", "-inf", "-5", "1e12", "-1e-9"]
-BAD_INTS = ["-1", "-7", "1e3", "nan", "1.5"]
+BAD_BUDGETS = ["-1", "-7", "1e3", "nan", "1.5"]  # a huge budget is a long run, not a mistake
+BAD_INTS = [*BAD_BUDGETS, "99999999999"]
+POLICY = "src/fallsafe/policies/walking/human"
 
 # (command, {option: kind}); every value drawn for an option is out of its domain.
 COMMANDS = [
@@ -38,43 +40,75 @@ COMMANDS = [
             "--directions": "int",
             "--trials": "int",
             "--workers": "int",
+            "--samples": "int",
+            "--steps": "int",
         },
     ),
+    (["evaluate", "falling"], {"--states": "int", "--seed": "int"}),
+    (
+        ["evaluate", "gait", "--policy", POLICY],
+        {"--seconds": "float", "--seed": "int", "--bodies": "int", "--trials": "int"},
+    ),
+    (["demo", "balance"], {"--trials": "int", "--workers": "int"}),
     (["train", "fall-predictor"], {"--samples": "int", "--seed": "int", "--workers": "int"}),
-    (["train", "recovery"], {"--steps": "int", "--seed": "int"}),
-    (["train", "balance"], {"--steps": "int", "--batch": "int", "--envs": "int", "--seed": "int"}),
-    (["train", "human-walk"], {"--steps": "int", "--envs": "int", "--seed": "int"}),
-    (["evaluate", "gait", "--policy", "."], {"--seconds": "float", "--seed": "int"}),
+    (["train", "recovery"], {"--steps": "budget", "--seed": "int"}),
+    (
+        ["train", "balance"],
+        {"--steps": "budget", "--batch": "int", "--envs": "int", "--seed": "int"},
+    ),
+    (["train", "human-walk"], {"--steps": "budget", "--envs": "int", "--seed": "int"}),
+    (["train", "falling"], {"--iterations": "budget", "--seed": "int"}),
+    (["train", "transfer"], {"--steps": "budget", "--horizon": "int", "--seed": "int"}),
+    (
+        ["train", "relay"],
+        {
+            "--steps-per-node": "budget",
+            "--node-rounds": "budget",
+            "--max-nodes": "int",
+            "--chains": "int",
+            "--alpha": "float",
+            "--seed": "int",
+        },
+    ),
+    # Commands that write one file: the file's name follows the options.
+    (
+        ["record", "--policy", "balance/postural-naive"],
+        {"--onset": "float", "--seconds": "float", "--seed": "int", "--push": "push"},
+        "video.mp4",
+    ),
+    (["people"], {"--seed": "int", "--train": "int", "--test": "int"}, "people.json"),
 ]
+BAD_PUSHES = ["0:nan:0.1", "0:100:inf", "nan:1:1", "0:-5:0.1", "x", "0:1e12:0.1"]
 
 
 @st.composite
 def bad_call(draw):
-    command, options = draw(st.sampled_from(COMMANDS))
+    command, options, *written = draw(st.sampled_from(COMMANDS))
     name = draw(st.sampled_from(sorted(options)))
     kind = options[name]
     if kind == "float":
         value = draw(st.sampled_from(BAD_FLOATS))
     elif kind == "int":
         value = draw(st.sampled_from(BAD_INTS))
+    elif kind == "budget":
+        value = draw(st.sampled_from(BAD_BUDGETS))
+    elif kind == "push":
+        value = draw(st.sampled_from(BAD_PUSHES))
     else:
         low, high = draw(st.sampled_from([("0", "nan"), ("nan", "1"), ("5", "1"), ("0", "inf")]))
         value = f"{low}:{high}"
-    return [*command, name, value]
-
-
-# Values that a range check might accept for one option but are bad for this one.
-ACCEPTED = {("--success-rate", "-1e-9"), ("--success-rate", "1e12")}
+    return [*command, name, value], (written or ["run"])[0]
 
 
 @settings(
-    max_examples=120,
+    max_examples=200,
     deadline=None,
     suppress_health_check=[HealthCheck.function_scoped_fixture],
 )
-@given(call=bad_call())
-def test_bad_numbers_end_in_one_line_and_exit_2(call, capsys, tmp_path_factory):
-    out = tmp_path_factory.mktemp("out") / "run"
+@given(case=bad_call())
+def test_bad_numbers_end_in_one_line_and_exit_2(case, capsys, tmp_path_factory):
+    call, written = case
+    out = tmp_path_factory.mktemp("out") / written
     start = time.perf_counter()
     with pytest.raises(SystemExit) as exit_info:
         main([*call, "--out", str(out)])

@@ -127,6 +127,22 @@ def test_a_run_folder_in_use_by_another_process_is_refused(tmp_path):
     assert run_checkpoint(out, False) == out / "checkpoint"  # and again in this process
 
 
+def test_letting_go_removes_only_the_folders_a_refused_run_created(tmp_path):
+    from fallsafe.learn.artifacts import held_run_folders, lock_run_folder, release_run_folders
+
+    refused, written, existing = tmp_path / "refused", tmp_path / "written", tmp_path / "mine"
+    existing.mkdir()
+    for folder in (refused, written, existing):
+        lock_run_folder(folder)
+    (written / "manifest.json").write_text("{}")
+    release_run_folders()
+    assert not refused.exists()  # created, then nothing but its lock: gone
+    assert (written / "manifest.json").is_file() and existing.is_dir()
+    assert not set(held_run_folders()) & {refused, written, existing}
+    lock_run_folder(written)  # free for the next run
+    release_run_folders()
+
+
 GOOD_MANIFEST = {
     "method": "balance",
     "task": "fallsafe/ComanBalance-v0",

@@ -79,5 +79,5 @@ def test_a_run_folder_as_controller_brings_its_manifests_task(tmp_path):
     with pytest.raises(ValueError, match="manifest.json': expected a JSON object, not list"):
         RegionConfig(controller=str(folder))
     (folder / "manifest.json").write_text("{not json")
-    with pytest.raises(ValueError, match="manifest.json': unreadable"):
+    with pytest.raises(ValueError, match="manifest.json' is corrupt"):
         RegionConfig(controller=str(folder))

@@ -47,8 +47,8 @@ def people(
     from fallsafe.bodies.human import thesis_agents
     from fallsafe.learn.artifacts import check_out_folder, write_json
 
-    if train < 0 or test < 0:
-        raise FallsafeError(f"--train {train} and --test {test}: expected counts >= 0")
+    if not (0 <= train <= 10_000 and 0 <= test <= 10_000):
+        raise FallsafeError(f"--train {train} and --test {test}: expected counts 0-10000")
     if not 0 <= seed < 2**32:
         raise FallsafeError(f"--seed {seed}: expected within [0, 2^32)")
     if Path(out).is_dir():
@@ -69,11 +69,27 @@ def people(
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point: user mistakes end with one line on stderr and exit code 2; Ctrl-C
-    with one line and exit code 130."""
+    with one line and exit code 130. Run folders are let go of however it ends."""
+    from fallsafe.learn.artifacts import release_run_folders
+
+    try:
+        _run(argv)
+    finally:
+        release_run_folders()
+
+
+def _run(argv: list[str] | None) -> None:
+    from pydantic import ValidationError
+
+    from fallsafe.evaluate.config import validation_message
+
     try:
         code = app(args=argv, standalone_mode=False)
     except FallsafeError as err:
         print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
+    except ValidationError as err:  # a setting checked where the library builds its config
+        print(f"error: {validation_message(err)}", file=sys.stderr)
         sys.exit(2)
     except (typer.Abort, KeyboardInterrupt):
         code = 130

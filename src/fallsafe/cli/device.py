@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from fallsafe.errors import FallsafeError
+from fallsafe.evaluate.executor import MAX_WORKERS
 
 
 def evaluate_device_command(
@@ -46,8 +47,8 @@ def evaluate_device_command(
         )
     if not (math.isfinite(max_force) and 0.0 < max_force <= 1e5):
         raise FallsafeError(f"--max-force {max_force}: expected within (0, 100000] N")
-    if workers is not None and workers < 1:
-        raise FallsafeError(f"--workers {workers}: expected >= 1")
+    if workers is not None and not 1 <= workers <= MAX_WORKERS:
+        raise FallsafeError(f"--workers {workers}: expected 1-{MAX_WORKERS}")
     if (policy is None) == (design is None):
         raise FallsafeError("give --policy (a recovery policy folder) or --design (a YAML file)")
     if not 100 <= samples <= 2_000_000 or not 1 <= steps <= 10**9:

@@ -33,8 +33,8 @@ def evaluate_falling(
     from fallsafe.methods.falling.mixture import MixtureOfActorCritics
     from fallsafe.policies import shipped
 
-    if states < 1:
-        raise FallsafeError(f"--states {states}: expected at least 1")
+    if not 1 <= states <= 100_000:
+        raise FallsafeError(f"--states {states}: expected 1-100000")
     if not 0 <= seed < 2**32:
         raise FallsafeError(f"--seed {seed}: expected within [0, 2^32)")
     check_out_folder(out)

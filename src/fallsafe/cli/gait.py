@@ -38,8 +38,8 @@ def evaluate_gait_command(
         raise FallsafeError(f"--seconds {seconds}: expected 4-3600 s of walking")
     if not 0 <= seed < 2**32:
         raise FallsafeError(f"--seed {seed}: expected within [0, 2^32)")
-    if bodies < 0 or trials < 1:
-        raise FallsafeError(f"--bodies {bodies} and --trials {trials}: expected >= 0 and >= 1")
+    if not (0 <= bodies <= 1000 and 1 <= trials <= 1000):
+        raise FallsafeError(f"--bodies {bodies} and --trials {trials}: expected 0-1000 and 1-1000")
     if not policy.exists():
         raise FallsafeError(f"--policy {policy}: no such file or folder")
     check_out_folder(out)

@@ -8,6 +8,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from fallsafe.errors import FallsafeError
+from fallsafe.evaluate.executor import MAX_WORKERS
 
 BUILTIN_CONTROLLERS = ("pd", "zero", "random")
 
@@ -55,7 +56,9 @@ class RegionConfig(BaseModel):
     )
     grid_points: int = Field(11, ge=2, le=200, description="magnitudes per direction in grid mode")
     seed: int = Field(0, ge=0, lt=2**32, description="seed of the trials' initial-state noise")
-    workers: int | None = Field(None, ge=1, description="local processes (default: every core)")
+    workers: int | None = Field(
+        None, ge=1, le=MAX_WORKERS, description="local processes (default: every core)"
+    )
     ray: str | None = Field(None, description="Ray address; 'auto' for a local Ray")
 
     @model_validator(mode="after")
@@ -129,8 +132,8 @@ def validation_message(err: Exception, schema: type[BaseModel] | None = None) ->
         key = ".".join(str(p) for p in e["loc"]) or "config"
         msg = e["msg"].removeprefix("Value error, ")
         if e["type"] == "extra_forbidden":
-            allowed = ", ".join((schema or RegionConfig).model_fields)
-            parts.append(f"unknown key '{key}'; allowed keys: {allowed}")
+            allowed = f"; allowed keys: {', '.join(schema.model_fields)}" if schema else ""
+            parts.append(f"unknown key '{key}'{allowed}")
         elif key == "config":
             parts.append(msg)
         else:
@@ -144,4 +147,4 @@ def load_region_config(data: dict[str, Any]) -> RegionConfig:
     try:
         return RegionConfig(**data)
     except ValidationError as err:
-        raise FallsafeError(validation_message(err)) from None
+        raise FallsafeError(validation_message(err, RegionConfig)) from None

@@ -18,6 +18,9 @@ from typing import Any, TypeVar
 
 from fallsafe.errors import FallsafeError
 
+# More local processes than this is a mistake on any machine a pool runs on.
+MAX_WORKERS = 256
+
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -41,8 +44,8 @@ def run_jobs(
         yield from _run_ray(fn, jobs, ray_address)
         return
     workers = default_workers() if workers is None else workers
-    if workers < 1:
-        raise FallsafeError(f"workers {workers}: expected >= 1")
+    if not 1 <= workers <= MAX_WORKERS:
+        raise FallsafeError(f"workers {workers}: expected 1-{MAX_WORKERS}")
     if workers == 1 or len(jobs) <= 1:
         for job in jobs:
             yield fn(job)

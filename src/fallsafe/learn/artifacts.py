@@ -162,6 +162,7 @@ def lock_run_folder(out: Path) -> None:
     key = out.resolve()
     if key in _HELD_LOCKS:
         return
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     lock = FileLock(str(out / LOCK_FILE))
     try:
@@ -170,12 +171,23 @@ def lock_run_folder(out: Path) -> None:
         raise FallsafeError(
             f"'{out}' is in use by another run; wait for it to end or choose another --out"
         ) from None
-    _HELD_LOCKS[key] = (out, lock)
+    _HELD_LOCKS[key] = (out, lock, created)
 
 
 def held_run_folders() -> list[Path]:
     """The run folders this process holds (`lock_run_folder`), as given."""
-    return [path for path, _ in _HELD_LOCKS.values()]
+    return [path for path, _, _ in _HELD_LOCKS.values()]
+
+
+def release_run_folders() -> None:
+    """Let go of every run folder this process holds; one it created and left holding
+    nothing but its lock (a run refused before any work) is removed."""
+    while _HELD_LOCKS:
+        _, (out, lock, created) = _HELD_LOCKS.popitem()
+        lock.release()
+        if created and [p.name for p in out.iterdir()] == [LOCK_FILE]:
+            (out / LOCK_FILE).unlink()
+            out.rmdir()
 
 
 def run_checkpoint(out: Path, resume: bool) -> Path:
@@ -295,26 +307,28 @@ class CheckpointState(BaseModel):
     resumed_at: list[float] | None = None
 
 
-def _schema_error(what: str, err: ValidationError) -> FallsafeError:
-    e = err.errors()[0]
-    key = ".".join(str(part) for part in e["loc"]) or "the file"
-    value = f" = {e['input']!r}" if e["type"] != "missing" and len(repr(e["input"])) < 40 else ""
-    return FallsafeError(f"{what}: {key}{value}: {e['msg']}")
+def _read_validated(path: Path, schema: type[BaseModel], what: str) -> dict[str, Any]:
+    """The JSON object in `path`, checked against `schema`; one line naming `what` if not."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise FallsafeError(f"{what} is corrupt ({err})") from None
+    if not isinstance(data, dict):
+        raise FallsafeError(f"{what}: expected a JSON object, not {type(data).__name__}")
+    try:
+        schema.model_validate(data)
+    except ValidationError as err:
+        e = err.errors()[0]
+        key = ".".join(str(part) for part in e["loc"]) or "the file"
+        shown = e["type"] != "missing" and len(repr(e["input"])) < 40
+        value = f" = {e['input']!r}" if shown else ""
+        raise FallsafeError(f"{what}: {key}{value}: {e['msg']}") from None
+    return data
 
 
 def read_checkpoint_state(path: Path) -> dict[str, Any]:
     """A checkpoint's state file, checked against `CheckpointState`: one line if not."""
-    try:
-        state = json.loads(Path(path).read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise FallsafeError(f"checkpoint '{path}' is corrupt ({err})") from None
-    if not isinstance(state, dict):
-        raise FallsafeError(f"checkpoint '{path}' is not a JSON object")
-    try:
-        CheckpointState.model_validate(state)
-    except ValidationError as err:
-        raise _schema_error(f"checkpoint '{path}'", err) from None
-    return state
+    return _read_validated(Path(path), CheckpointState, f"checkpoint '{path}'")
 
 
 def read_manifest(folder: Path, method: str | None = None) -> dict[str, Any]:
@@ -324,16 +338,7 @@ def read_manifest(folder: Path, method: str | None = None) -> dict[str, Any]:
     if not path.is_file():
         expected = f"a {method} run folder" if method else "a run folder"
         raise FallsafeError(f"'{folder}': no manifest.json (expected {expected})")
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise FallsafeError(f"'{path}': unreadable ({err})") from None
-    if not isinstance(data, dict):
-        raise FallsafeError(f"'{path}': expected a JSON object, not {type(data).__name__}")
-    try:
-        Manifest.model_validate(data)
-    except ValidationError as err:
-        raise _schema_error(f"'{path}'", err) from None
+    data = _read_validated(path, Manifest, f"'{path}'")
     if method is not None and not str(data["method"]).startswith(method):
         raise FallsafeError(f"'{path}': a {data['method']} run; expected a {method} one")
     return data

@@ -38,6 +38,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from fallsafe.bodies import human
 from fallsafe.errors import FallsafeError
+from fallsafe.evaluate.executor import MAX_WORKERS
 from fallsafe.sim.push import Push
 
 FALLS, RECOVERS = 1, 0
@@ -90,7 +91,9 @@ class PredictorConfig(BaseModel):
         description="RBF gamma values the grid search tries",
     )
     human_policy: str | None = Field(None, description="walking policy (default: shipped)")
-    workers: int | None = Field(None, ge=1, description="processes for the rollouts")
+    workers: int | None = Field(
+        None, ge=1, le=MAX_WORKERS, description="processes for the rollouts"
+    )
     seed: int = Field(0, ge=0, lt=2**32, description="seed")
 
 

@@ -66,7 +66,9 @@ class BalanceConfig(BaseModel):
     )
     algorithm: Literal["ppo", "trpo"] = Field("ppo", description="ppo or trpo (thesis)")
     total_steps: int = Field(1_000_000, ge=1, description="environment steps of training")
-    batch: int = Field(4096, ge=64, description="samples per iteration (thesis: 50000)")
+    batch: int = Field(
+        4096, ge=64, le=1_000_000, description="samples per iteration (thesis: 50000)"
+    )
     minibatch: int = Field(256, ge=8, description="PPO minibatch size")
     n_envs: int = Field(16, ge=1, le=256, description="env copies stepped in one process")
     net: list[int] = Field(default_factory=lambda: [32, 32], description="hidden layer widths")

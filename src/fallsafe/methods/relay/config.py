@@ -59,7 +59,7 @@ class RelayConfig(BaseModel):
     node_check_episodes: int = Field(10, ge=1, description="episodes of that check")
     max_nodes: int = Field(10, ge=1, le=20, description="nodes at most")
     chains: int = Field(1, ge=1, le=2, description="auto: chains from either side of the goal")
-    alpha: float = Field(30.0, ge=0, description="weight of the parent's value at handover")
+    alpha: float = Field(30.0, ge=0, le=1e4, description="weight of the parent's value at handover")
     # On the cart-pole, w = 3 and 10 spent each node's value budget on velocity and moved
     # the chain 0.04 of the way per node; w = 100 reached the hanging start in 8 nodes.
     w: float = Field(100.0, ge=0, description="pull of node discovery toward the task's start")
