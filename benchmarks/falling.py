@@ -9,6 +9,9 @@
 - Time per decision: a policy query, the inverse kinematics, and the planner planning a
   fall from scratch, with its default grid (21 stopper angles x 3 lengths x 3 leg changes)
   and with the thesis's 21 points on every action dimension (`--thesis-grid-states` states).
+- Where the policy loses (`fallsafe.methods.falling.diagnose`, `--diagnosis-states`
+  states): per decision stage, its contact choices and actions against the planner's
+  values, and its critics' error.
 
 Writes benchmarks/results/falling.json, falling_rewards.png and falling_scenarios.png.
 
@@ -30,6 +33,7 @@ from _common import RESULTS, write
 
 from fallsafe.methods.falling.abstract import sample_initial_states
 from fallsafe.methods.falling.config import PlannerGrid
+from fallsafe.methods.falling.diagnose import diagnose
 from fallsafe.methods.falling.evaluate import compare_abstract, compare_full_body, write_report
 from fallsafe.methods.falling.mixture import MixtureOfActorCritics
 from fallsafe.methods.falling.planner import DynamicProgrammingPlanner
@@ -54,6 +58,7 @@ def main() -> None:
     parser.add_argument("--policy", type=Path, default=None)
     parser.add_argument("--states", type=int, default=1000)
     parser.add_argument("--thesis-grid-states", type=int, default=3)
+    parser.add_argument("--diagnosis-states", type=int, default=200)
     args = parser.parse_args()
     folder = args.policy or shipped("falling/mixture")
     net = MixtureOfActorCritics.load(folder)
@@ -65,6 +70,7 @@ def main() -> None:
         shutil.copy(Path(tmp) / "rewards.png", RESULTS / "falling_rewards.png")
         shutil.copy(Path(tmp) / "scenarios.png", RESULTS / "falling_scenarios.png")
     report["dp_ms_thesis_grid"] = thesis_grid_ms(args.thesis_grid_states)
+    report["diagnosis"] = diagnose(net, args.diagnosis_states, seed=0)
     manifest = folder / "manifest.json" if folder.is_dir() else None
     report["policy"] = {
         "path": str(folder),
@@ -73,6 +79,7 @@ def main() -> None:
     report["budget"] = {
         "states": args.states,
         "thesis_grid_states": args.thesis_grid_states,
+        "diagnosis_states": args.diagnosis_states,
         "wall_time_s": time.perf_counter() - start,
     }
     path = write("falling.json", report)
@@ -83,6 +90,11 @@ def main() -> None:
         f"{report['policy_better_fraction']:.0%}; per decision: policy {report['policy_ms']:.2f} "
         f"ms + IK {report['ik_ms']:.2f} ms, DP {report['dp_ms']:.0f} ms "
         f"({report['dp_ms_thesis_grid']:.0f} ms on the thesis grid) -> {path}"
+    )
+    loss = report["diagnosis"]
+    print(
+        f"  loss to the planner per fall: contact choice {loss['choice_loss_total']:.4f}, "
+        f"actions {loss['action_loss_total']:.4f}"
     )
     for row in scenarios:
         print(

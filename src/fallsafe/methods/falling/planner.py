@@ -142,6 +142,32 @@ class DynamicProgrammingPlanner:
         self._memo.clear()
         return self._act(state)
 
+    def action_values(
+        self,
+        state: FallState,
+        actions: np.ndarray | None = None,
+        contacts: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(contacts, actions, values): the fall score of making each contact with each
+        action from `state` and planning the rest (one query). By default every contact the
+        graph allows with every action of its grid; or the given (contacts, actions) rows."""
+        self._memo.clear()
+        if actions is None:
+            contacts, _, res = self._children(state.array(), state.contact)
+            actions = np.concatenate(
+                [self._actions[c] for c in np.flatnonzero(self.model.graph[state.contact])]
+            )
+        else:
+            actions, contacts = np.atleast_2d(actions), np.atleast_1d(contacts)
+            res = self.model.phase(state.array()[None], actions)
+        values = res.reward.copy()
+        for i in np.flatnonzero(res.outcome == IMPACT):
+            nxt = FallState(*res.next_state[i], contact=int(contacts[i]), impacts=state.impacts + 1)
+            if not self.model.terminal(nxt):
+                later = self._value(res.next_state[i], nxt.contact, nxt.impacts)[0]
+                values[i] = min(values[i], later)
+        return np.asarray(contacts), actions, values
+
     def _act(self, state: FallState) -> tuple[int, np.ndarray]:
         _, contact, i = self._value(state.array(), state.contact, state.impacts, root=True)
         return contact, self._actions[contact][i]
