@@ -124,6 +124,9 @@ def write_report(out: Path, abstract: dict[str, Any], scenarios: list[dict[str, 
     report = {
         **{k: v for k, v in abstract.items() if not k.endswith("_rewards")},
         "ik_ms": float(np.mean(ik_ms)) if ik_ms else None,
+        "arrest_check_ms": float(np.mean([r["arrest_check_ms"] or 0.0 for r in policy]))
+        if policy
+        else None,
         "scenarios": scenarios,
         "thesis": THESIS,
     }

@@ -101,6 +101,8 @@ class FullBodyResult:
     decisions: list[dict] = field(default_factory=list)
     decide_ms: list[float] = field(default_factory=list)
     ik_ms: list[float] = field(default_factory=list)
+    # The abstract model's phase for the decided action: does the fall stop before it?
+    arrest_check_ms: list[float] = field(default_factory=list)
 
     @property
     def max_impulse(self) -> float:
@@ -120,6 +122,9 @@ class FullBodyResult:
             "decisions": self.decisions,
             "decide_ms": float(np.mean(self.decide_ms)) if self.decide_ms else None,
             "ik_ms": float(np.mean(self.ik_ms)) if self.ik_ms else None,
+            "arrest_check_ms": (
+                float(np.mean(self.arrest_check_ms)) if self.arrest_check_ms else None
+            ),
         }
 
 
@@ -283,8 +288,10 @@ class FullBodyFall:
         t1 = time.perf_counter()
         dr, theta2, r2 = (float(x) for x in action)
         phase = self.abstract.phase(state.array()[None], np.asarray(action, float)[None])
+        t_check = time.perf_counter()
+        result.decide_ms.append((t1 - t0) * 1e3)
+        result.arrest_check_ms.append((t_check - t1) * 1e3)
         if phase.outcome[0] == STOPPED:
-            result.decide_ms.append((t1 - t0) * 1e3)
             result.decisions.append(
                 {"time_s": round(d.time, 4), "pivot": CONTACT_NAMES[pivot], "arrested": True}
             )
@@ -297,9 +304,7 @@ class FullBodyFall:
             theta2,
             r2,
         )
-        t2 = time.perf_counter()
-        result.decide_ms.append((t1 - t0) * 1e3)
-        result.ik_ms.append((t2 - t1) * 1e3)
+        result.ik_ms.append((time.perf_counter() - t_check) * 1e3)
         targets.update(solution.targets)
         for j, a in self._servo.items():
             d.ctrl[a] = targets.get(j, d.ctrl[a])
