@@ -11,6 +11,7 @@ from fallsafe.methods.falling.mixture import (
     Batch,
     MixtureOfActorCritics,
     critic_targets,
+    imitate,
     observe,
     update,
 )
@@ -98,6 +99,24 @@ def test_cacla_moves_the_actor_only_after_a_positive_temporal_difference():
     with torch.no_grad():
         err = lambda m: ((m.actors[6](batch.obs) - batch.action) ** 2).sum()  # noqa: E731
         assert err(net) < err(before_net)
+
+
+def test_imitation_brings_each_actor_to_its_own_contacts_actions():
+    torch.set_num_threads(1)  # small networks: more threads only contend
+    torch.manual_seed(0)
+    net = new_mixture(MODEL)
+    batch = _batch(64, reward=0.5, done=True, contact=2)
+    batch.contact[32:] = 5  # two contacts, two targets
+    batch.action[:32], batch.action[32:] = torch.tensor([0.5, -0.3, 0.8]), -0.6
+    untouched = copy.deepcopy(net.actors[0].state_dict())
+    opt = torch.optim.Adam(net.actors.parameters(), lr=1e-3)
+    errors = [imitate(net, opt, batch) for _ in range(300)]
+    assert errors[-1] < 0.05 * errors[0]
+    with torch.no_grad():
+        assert torch.allclose(net.actors[2](batch.obs[:32]), batch.action[:32], atol=0.1)
+        assert torch.allclose(net.actors[5](batch.obs[32:]), batch.action[32:], atol=0.1)
+    for name, value in net.actors[0].state_dict().items():  # no transitions: no change
+        assert torch.equal(value, untouched[name])
 
 
 def test_act_respects_the_contact_graph_and_the_action_box():

@@ -32,6 +32,9 @@ class FallingConfig(BaseModel):
     temperature_iterations: int = Field(250, ge=1, description="iterations to reach 0")
     action_noise: float = Field(0.2, ge=0, description="Gaussian std on [-1, 1] actions")
     dp_tuples: int = Field(5000, ge=0, description="transitions from DP plans to start with")
+    teacher_updates: int = Field(
+        0, ge=0, description="minibatch steps of the actors imitating those DP transitions first"
+    )
     buffer_size: int = Field(100_000, ge=100, description="replay buffer, transitions")
     initial_mean: tuple[float, float, float] = Field(
         (0.2, 3.4, 0.18), description="abstract start (theta, theta_dot, leg length): mean"

@@ -16,6 +16,9 @@ Learning (`update`):
   so the objective is the minimal reward along the fall, not a sum;
 - CACLA actor update: move actor k toward the action taken only when the temporal
   difference y - V_k(s) is positive (the action did better than expected).
+
+`imitate` is a plain regression of the actors onto the actions of a batch (the planner's,
+to start the actors where the planner acts).
 """
 
 from __future__ import annotations
@@ -208,3 +211,14 @@ def update(
         "actor_loss": float(actor_loss.detach()),
         "better_fraction": float(better.float().mean()),
     }
+
+
+def imitate(net: MixtureOfActorCritics, actor_opt: torch.optim.Optimizer, batch: Batch) -> float:
+    """One step of the actors toward the batch's actions, each actor on its own contact's
+    transitions; the squared error before the step."""
+    chosen = net.unit_actions(batch.obs)[torch.arange(len(batch.contact)), batch.contact]
+    loss = ((chosen - batch.action) ** 2).sum(dim=1).mean()
+    actor_opt.zero_grad()
+    loss.backward()
+    actor_opt.step()
+    return float(loss.detach())

@@ -4,8 +4,9 @@ Per iteration: K falls from Gaussian initial states, the contact chosen by a Bol
 draw over the allowed critics (temperature falling linearly to 0 over the first
 `temperature_iterations`, greedy after), Gaussian noise on the chosen actor's action;
 their transitions join a replay buffer that starts with `dp_tuples` transitions of the
-dynamic-programming planner's plans; then `updates_per_iteration` minibatch steps of the
-min-backup critics and CACLA actors (`fallsafe.methods.falling.mixture.update`).
+dynamic-programming planner's plans (which the actors first imitate for `teacher_updates`
+steps, when set); then `updates_per_iteration` minibatch steps of the min-backup critics
+and CACLA actors (`fallsafe.methods.falling.mixture.update`).
 
 Every `eval_every` iterations the greedy policy falls from a fixed set of initial states
 (the same for every seed and run) and the mean fall score and largest impulse join the
@@ -46,6 +47,7 @@ from fallsafe.methods.falling.mixture import (
     OBS_DIM,
     Batch,
     MixtureOfActorCritics,
+    imitate,
     observe,
     update,
 )
@@ -292,6 +294,16 @@ class FallingTraining:
             learner = Learner(c, self.model)
             added = self.seed_with_planner(learner)
             self.log(f"buffer starts with {added} transitions of planner falls")
+            if c.teacher_updates:
+                rng = np.random.default_rng([c.seed, 2_000_003])
+                errors = [
+                    imitate(learner.net, learner.actor_opt, learner.buffer.sample(rng, c.minibatch))
+                    for _ in range(c.teacher_updates)
+                ]
+                self.log(
+                    f"actors imitated the planner: squared error {errors[0]:.3f} -> "
+                    f"{np.mean(errors[-50:]):.3f}"
+                )
             self.curve.append({"iteration": 0, **self.evaluate(learner.net)})
         reference = self.planner_reference()
         while self.iteration < c.iterations:
