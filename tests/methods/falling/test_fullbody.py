@@ -74,3 +74,22 @@ def test_planned_fall_is_softer_than_the_unplanned_one():
     assert planned.decisions and planned.ik_ms
     assert planned.max_impulse < unplanned.max_impulse
     assert planned.peak_head_acceleration_g < unplanned.peak_head_acceleration_g
+
+
+def test_the_shipped_policy_falls_softer_than_no_plan_from_two_feet():
+    from fallsafe.methods.falling.abstract import AbstractFallModel
+    from fallsafe.methods.falling.mixture import MixtureOfActorCritics, observe
+    from fallsafe.policies import shipped
+
+    model, net = AbstractFallModel(), MixtureOfActorCritics.load(shipped("falling/mixture"))
+
+    def policy(state):
+        contact, action, _ = net.act(observe(state, model), model.graph[state.contact])
+        return contact, action
+
+    fall = FullBodyFall(SCENARIOS["two_feet"], model)
+    unplanned, planned = fall.run(None), fall.run(policy, "policy")
+    # The first decision waits for the COM to pass the toes, in the policy's own states.
+    assert planned.decisions[0]["state"][0] >= 0.0
+    assert planned.max_impulse < unplanned.max_impulse
+    assert planned.peak_head_acceleration_g < unplanned.peak_head_acceleration_g

@@ -8,6 +8,12 @@ A scenario pushes the robot from behind; a controller then falls it:
   velocity), the planner returns the next contact and its stopper, `StopperIK` turns that
   into joint targets, and the servos track them until the next contact.
 
+The first decision comes once the COM has passed the stance toes (before that the
+abstract pendulum leans back, a state the policy's training never holds). A decision
+whose pose the inverse kinematics cannot reach within `UNREACHABLE_M` holds the current
+pose instead, as the unplanned fall does: a servo chasing an unreachable pose swings the
+limbs into the ground.
+
 Measured in MuJoCo at 0.5 ms: every contact's impulse (normal force over the first 20 ms of
 the contact), the damage score of Ha & Liu (per step max(0, (sum of vertical contact forces
 - m g) dt), summed over 20 ms windows, the largest window), and the peak acceleration of
@@ -37,6 +43,8 @@ from fallsafe.sim.push import Push
 
 WINDOW = 0.02  # s, of the impulse and damage measures
 ARRESTED = "arrested"  # a decision that the fall stops without another contact
+# A pose the inverse kinematics misses by more than this is not sent to the servos, m.
+UNREACHABLE_M = 0.01
 G = 9.81
 
 Decide = Callable[[FallState], "tuple[int, np.ndarray]"]
@@ -268,12 +276,8 @@ class FullBodyFall:
         return result
 
     def tipping(self, data: mujoco.MjData) -> bool:
-        """Whether the robot tips over its toes: the COM is past them, or moves fast enough
-        to get there (the abstract pendulum's energy clears the top)."""
-        s = self.abstract_state(data, 0, 0)
-        if s.theta >= 0.0:
-            return True
-        return 0.5 * (s.theta_dot * s.r) ** 2 > G * s.r * (1.0 - math.cos(s.theta))
+        """Whether the robot tips over its toes: the COM is past them."""
+        return self.abstract_state(data, 0, 0).theta >= 0.0
 
     def _plan(self, d, decide, pivot, impacts, targets, result) -> str:
         """Decide, and send the servos the pose that realises the decision.
@@ -305,7 +309,9 @@ class FullBodyFall:
             r2,
         )
         result.ik_ms.append((time.perf_counter() - t_check) * 1e3)
-        targets.update(solution.targets)
+        reachable = solution.error <= UNREACHABLE_M
+        if reachable:
+            targets.update(solution.targets)
         for j, a in self._servo.items():
             d.ctrl[a] = targets.get(j, d.ctrl[a])
         result.decisions.append({
@@ -315,6 +321,7 @@ class FullBodyFall:
             "next_contact": CONTACT_NAMES[contact],
             "action": [round(x, 4) for x in (dr, theta2, r2)],
             "ik_error_m": solution.error,
+            "held_pose": not reachable,
         })  # fmt: skip
         return CONTACT_NAMES[contact]
 
