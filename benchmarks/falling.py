@@ -44,9 +44,7 @@ def thesis_grid_ms(states: int) -> float:
     grid = PlannerGrid(theta2_points=21, r2_points=21, dr_points=21)
     times = []
     for s in sample_initial_states(np.random.default_rng(1), states):
-        planner = DynamicProgrammingPlanner(
-            None, grid.theta2_points, grid.r2_points, grid.dr_points, grid.state_points
-        )
+        planner = DynamicProgrammingPlanner.on_grid(grid)
         start = time.perf_counter()
         planner.act(s)
         times.append(time.perf_counter() - start)

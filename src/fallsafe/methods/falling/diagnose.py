@@ -47,9 +47,7 @@ def diagnose(
     torch.set_num_threads(1)
     model = model or AbstractFallModel()
     grid = grid or PlannerGrid()
-    planner = DynamicProgrammingPlanner(
-        model, grid.theta2_points, grid.r2_points, grid.dr_points, grid.state_points
-    )
+    planner = DynamicProgrammingPlanner.on_grid(grid, model)
     rows: list[dict[str, Any]] = []
     for start in sample_initial_states(np.random.default_rng(seed), states):
         fall = policy_fall(net, model, start)

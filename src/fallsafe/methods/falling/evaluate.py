@@ -36,12 +36,6 @@ THESIS = {
 }
 
 
-def _planner(model: AbstractFallModel, grid: PlannerGrid) -> DynamicProgrammingPlanner:
-    return DynamicProgrammingPlanner(
-        model, grid.theta2_points, grid.r2_points, grid.dr_points, grid.state_points
-    )
-
-
 def compare_abstract(
     net: MixtureOfActorCritics,
     states: int = 1000,
@@ -59,7 +53,7 @@ def compare_abstract(
         fall = policy_fall(net, model, s)
         policy_rewards.append(fall.reward)
         policy_impulses.append(fall.max_impulse)
-        plan = _planner(model, grid).plan(s)
+        plan = DynamicProgrammingPlanner.on_grid(grid, model).plan(s)
         dp_rewards.append(plan.reward)
         dp_impulses.append(plan.max_impulse)
         dp_s.append(plan.planning_s)
@@ -93,7 +87,7 @@ def compare_full_body(
     """The three scenarios with no plan, the planner's and the policy's."""
     torch.set_num_threads(1)
     model = AbstractFallModel()
-    planner = _planner(model, grid or PlannerGrid())
+    planner = DynamicProgrammingPlanner.on_grid(grid or PlannerGrid(), model)
 
     def policy(s):
         contact, action, _ = net.act(observe(s, model), model.graph[s.contact])

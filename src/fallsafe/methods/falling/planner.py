@@ -31,6 +31,7 @@ from fallsafe.methods.falling.abstract import (
     FallState,
     run_fall,
 )
+from fallsafe.methods.falling.config import PlannerGrid
 
 
 class DynamicProgrammingPlanner:
@@ -171,3 +172,10 @@ class DynamicProgrammingPlanner:
     def _act(self, state: FallState) -> tuple[int, np.ndarray]:
         _, contact, i = self._value(state.array(), state.contact, state.impacts, root=True)
         return contact, self._actions[contact][i]
+
+    @classmethod
+    def on_grid(
+        cls, grid: PlannerGrid, model: AbstractFallModel | None = None
+    ) -> DynamicProgrammingPlanner:
+        """The planner with the discretisation of a `PlannerGrid` setting."""
+        return cls(model, grid.theta2_points, grid.r2_points, grid.dr_points, grid.state_points)

@@ -62,13 +62,6 @@ def new_mixture(model: AbstractFallModel) -> MixtureOfActorCritics:
     return MixtureOfActorCritics(low, high)
 
 
-def planner_for(config: FallingConfig, model: AbstractFallModel) -> DynamicProgrammingPlanner:
-    g = config.planner
-    return DynamicProgrammingPlanner(
-        model, g.theta2_points, g.r2_points, g.dr_points, g.state_points
-    )
-
-
 def policy_fall(net: MixtureOfActorCritics, model: AbstractFallModel, state: FallState) -> FallPlan:
     """The greedy policy's fall from `state`."""
 
@@ -169,7 +162,7 @@ class FallingTraining:
         self.checkpoint = run_checkpoint(self.out, resume)
         self.resume = resume
         self.model = AbstractFallModel()
-        self.planner = planner_for(config, self.model)
+        self.planner = DynamicProgrammingPlanner.on_grid(config.planner, self.model)
         self.eval_states = sample_initial_states(
             np.random.default_rng(EVAL_SEED),
             config.eval_states,
