@@ -344,3 +344,23 @@ def test_set_reaches_every_setting_nested_ones_too_and_named_flags_win(tmp_path)
 def test_bad_set_values_are_one_line(fails, tmp_path, value, match):
     fails(["train", "balance", "--set", value, "--out", str(tmp_path / "r")], match)
     assert not (tmp_path / "r").exists()
+
+
+def test_ctrl_c_while_the_command_loads_exits_130_with_one_line(monkeypatch, capsys):
+    """A Ctrl-C in the first second, while the command imports its modules, ends like a
+    Ctrl-C later: one line, exit code 130, no traceback."""
+    import builtins
+
+    real_import = builtins.__import__
+
+    def interrupted_import(name, *args, **kwargs):
+        if name == "fallsafe.cli.app":
+            raise KeyboardInterrupt
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", interrupted_import)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["evaluate", "region"])
+    assert exit_info.value.code == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["interrupted: fallsafe evaluate region (while loading)"]

@@ -2,8 +2,6 @@
 
 from gymnasium.envs.registration import register, registry
 
-from fallsafe.tasks.base import PushableEnv
-
 COMAN_STAND = "fallsafe/ComanStand-v0"
 COMAN_BALANCE = "fallsafe/ComanBalance-v0"
 CARTPOLE = "fallsafe/Cartpole-v0"
@@ -79,5 +77,4 @@ __all__ = [
     "COMAN_STAND",
     "HOPPER",
     "WALKER2D",
-    "PushableEnv",
 ]
