@@ -77,6 +77,23 @@ COMMANDS = [
         "video.mp4",
     ),
     (["people"], {"--seed": "int", "--train": "int", "--test": "int"}, "people.json"),
+    (
+        ["trajectories"],
+        {
+            "--robot-seed": "int",
+            "--suspended": "int",
+            "--ground": "int",
+            "--seconds": "float",
+            "--rate": "float",
+            "--seed": "int",
+            "--threads": "int",
+        },
+        "recording.npz",
+    ),
+    (
+        ["fit", "--data", "recording.npz"],
+        {"--generations": "budget", "--population": "int", "--seed": "int", "--threads": "int"},
+    ),
 ]
 BAD_PUSHES = ["0:nan:0.1", "0:100:inf", "nan:1:1", "0:-5:0.1", "x", "0:1e12:0.1"]
 
@@ -133,6 +150,7 @@ OUT_COMMANDS = [
     ["train", "human-walk", "--steps", "64"],
     ["train", "fall-predictor", "--samples", "100"],
     ["train", "recovery", "--steps", "64"],
+    ["fit", "--data", "recording.npz"],
 ]
 # A bad value for a string option, per command: (option, value).
 BAD_STRINGS = [
@@ -156,6 +174,11 @@ BAD_STRINGS = [
     (["train", "relay"], "--method", "baton"),
     (["train", "fall-predictor"], "--sensors", "sonar"),
     (["train", "recovery"], "--device", "4d"),
+    (["trajectories"], "--robot", "ghost"),
+    (["fit", "--data", "recording.npz"], "--params", "kp,wheel_mass"),
+    (["fit", "--data", "recording.npz"], "--params", "sensor_delay"),
+    (["fit", "--data", "recording.npz"], "--model", "walrus"),
+    (["fit", "--data", "README.md"], "--seed", "1"),
 ]
 
 

@@ -86,11 +86,19 @@ def check_out_folder(path: Path) -> None:
 
 
 def write_json(path: Path, data: Any) -> None:
+    """`data` as indented JSON to `path`, atomically."""
+    atomic_write_bytes(path, json.dumps(data, indent=2).encode())
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """`data` to `path` through a temporary file beside it: a reader sees the old file or
+    the whole new one, and a failed write leaves nothing behind."""
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would hide results from others
         os.replace(tmp, path)
     except BaseException:

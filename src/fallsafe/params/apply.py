@@ -108,6 +108,18 @@ def apply_to_model(
             model.geom_friction[floor, 0] = value
             # Contacts take the larger friction of the two geoms unless one has priority.
             model.geom_priority[floor] = model.geom_priority[~floor].max(initial=0) + 1
+        elif target in (Target.CONTACT_STIFFNESS, Target.CONTACT_DAMPING):
+            geoms = (
+                _ids(model, mujoco.mjtObj.mjOBJ_GEOM, parameter.selector, name)
+                if parameter.selector
+                else np.flatnonzero(model.geom_bodyid == 0)
+            )
+            if np.any(nominal.geom_solref[geoms] > 0):
+                raise FallsafeError(
+                    f"parameter '{name}' needs the direct contact form solref = (-stiffness, "
+                    f"-damping) on {[model.geom(int(g)).name for g in geoms]}"
+                )
+            model.geom_solref[geoms, 0 if target is Target.CONTACT_STIFFNESS else 1] = -value
         elif target is Target.FRICTION_SCALE:
             model.geom_friction[:, 0] = nominal.geom_friction[:, 0] * value
         else:  # pragma: no cover - every model-stage target is handled above

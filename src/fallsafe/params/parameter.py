@@ -34,6 +34,10 @@ class Target(StrEnum):
     GROUND_FRICTION = "ground_friction"  # sliding friction of the floor
     FRICTION_SCALE = "friction_scale"  # every geom's sliding friction, x nominal
     SENSOR_DELAY = "sensor_delay"  # observation latency, s
+    # MuJoCo's direct soft-contact reference solref = (-stiffness, -damping) of the geoms
+    # named (the floor if none), mass-normalised: 1/s^2 and 1/s
+    CONTACT_STIFFNESS = "contact_stiffness"
+    CONTACT_DAMPING = "contact_damping"
 
     @property
     def stage(self) -> Stage:

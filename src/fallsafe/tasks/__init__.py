@@ -16,6 +16,8 @@ WALKER_PUSHED = "fallsafe/WalkerPushed-v0"
 WALKER_GETUP = "fallsafe/WalkerGetUp-v1"
 WALKER_GETUP_V0 = "fallsafe/WalkerGetUp-v0"
 HUMANOID_OFF_PLANE = "fallsafe/HumanoidOffPlane-v0"
+QUADRUPED_IN_PLACE = "fallsafe/QuadrupedInPlace-v0"
+QUADRUPED_WALK = "fallsafe/QuadrupedWalk-v0"
 
 if COMAN_STAND not in registry:
     # 5 s episodes at the default 100 Hz control.
@@ -33,6 +35,11 @@ if HUMAN_WALK not in registry:
 
 if ASSISTED_WALK not in registry:
     register(ASSISTED_WALK, entry_point="fallsafe.tasks.assisted_walk:AssistedWalk")
+
+# The quadruped's tasks end their own episodes (episode_seconds).
+for _id, _entry in ((QUADRUPED_IN_PLACE, "QuadrupedInPlace"), (QUADRUPED_WALK, "QuadrupedWalk")):
+    if _id not in registry:
+        register(_id, entry_point=f"fallsafe.tasks.quadruped:{_entry}")
 
 # Relay networks' tasks (thesis 3.3): the episode lengths of their gymnasium originals.
 # The get-up tasks' v1 pay forward motion only while healthy and end the episode at a fall
@@ -69,6 +76,8 @@ __all__ = [
     "HOPPER_GETUP",
     "HOPPER_GETUP_V0",
     "HUMANOID_OFF_PLANE",
+    "QUADRUPED_IN_PLACE",
+    "QUADRUPED_WALK",
     "WALKER_GETUP",
     "WALKER_GETUP_V0",
     "WALKER_PUSHED",

@@ -1,0 +1,216 @@
+"""The quadruped's tasks of the thesis's chapter 5: trotting in place and walking forward.
+
+Both follow a reference trot: diagonal leg pairs (FR with RL, FL with RR) half a cycle
+apart, each foot's position relative to its standing position a function of the gait
+phase. The policy adds a residual to every foot's reference position (12 numbers in
+[-1, 1], times `RESIDUAL_M`), and analytic leg IK turns the feet into the servos' joint
+targets. Control at 20 Hz on 500 Hz physics.
+
+- `fallsafe/QuadrupedInPlace-v0`: feet z = A max(0, sin theta), theta = 2 pi f t + the
+  leg's phase; reward 0.5 exp(-20 |q - q_ref|) + 0.5 exp(-10 |c_dot|) - 1e-3 |a|^2.
+- `fallsafe/QuadrupedWalk-v0`: feet x = A sin theta, z = A max(0, cos theta); reward
+  0.5 exp(-20 |q - q_ref|) + 0.6 exp(-10 |yaw|) + min(x_dot, 0.6) - 1e-3 |a|^2.
+
+q are the 12 joint angles and q_ref the IK of the reference feet, c_dot the centre of
+mass's velocity, x_dot the torso's forward speed. The walking reference lifts a foot
+while it moves forward (the thesis writes z = A sin(theta - pi/2), whose sign depends on
+its x axis). The state (23 numbers): gyro (3), roll, pitch, yaw (3), joint angles (12),
+feet in contact (4), gait phase in [0, 1). The sensing delay (`sensor_delay`, s) is
+sampled within the control step, so 25 ms is 25 ms, not a whole 50 ms step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium.spaces import Box
+
+from fallsafe.bodies import quadruped
+from fallsafe.control.leg_ik import Leg
+from fallsafe.params import Parameter, ParameterSpace
+from fallsafe.tasks.base import PushableEnv
+
+CONTROL_HZ = 20.0
+RESIDUAL_M = 0.05  # m, the largest residual a policy adds to a foot's reference
+EPISODE_SECONDS = 10.0
+#: gait phase offsets of the legs, in `quadruped.LEGS` order (FR, FL, RR, RL)
+TROT_PHASE = (0.0, np.pi, np.pi, 0.0)
+
+
+def _rpy(quat: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw (rad) of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = quat
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.array([roll, pitch, yaw])
+
+
+class QuadrupedTrot(PushableEnv):
+    """The quadruped following a reference trot (a subclass gives the feet's reference
+    and the reward)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+    push_body = "torso"
+    feet = tuple(f"{leg}_calf" for leg in quadruped.LEGS)
+    episode_seconds = EPISODE_SECONDS
+
+    def __init__(
+        self,
+        params: Mapping[str, float] | None = None,
+        amplitude: float = 0.05,
+        frequency: float = 2.0,
+        init_noise: float = 0.01,
+        render_mode: str | None = None,
+    ):
+        self.amplitude = float(amplitude)
+        self.frequency = float(frequency)
+        self._legs = [
+            Leg(
+                quadruped.THIGH_OFFSET,
+                quadruped.THIGH_LENGTH,
+                quadruped.CALF_LENGTH,
+                quadruped.leg_side(leg),
+            )
+            for leg in quadruped.LEGS
+        ]
+        pose = quadruped.stand_pose().reshape(4, 3)
+        self._stand_feet = np.stack(
+            [leg.forward(q) for leg, q in zip(self._legs, pose, strict=True)]
+        )
+        frame_skip = round(1.0 / (CONTROL_HZ * quadruped.TIMESTEP))
+        super().__init__(frame_skip, "height:torso:0.14", params, init_noise, render_mode)
+        self.action_space = Box(-1.0, 1.0, (12,), dtype=np.float32)
+        self.observation_space = Box(-np.inf, np.inf, (23,), dtype=np.float32)
+        self._action = np.zeros(12)
+
+    @classmethod
+    def parameter_space(cls) -> ParameterSpace:
+        """The quadruped's parameters over their whole bounds."""
+        return ParameterSpace(
+            {p.name: p.bounds for p in quadruped.PARAMETERS}, parameters=quadruped.PARAMETERS
+        )
+
+    def parameter(self, name: str) -> Parameter:
+        return self.parameter_space().get(name)
+
+    def build_model(self, build_params: Mapping[str, float]) -> mujoco.MjModel:
+        return quadruped.build()
+
+    def _bind(self) -> None:
+        super()._bind()
+        m = self.model
+        names = quadruped.joint_names()
+        self._qadr = np.array([m.joint(n).qposadr[0] for n in names])
+        self._servos = np.array([m.actuator(f"{n}_servo").id for n in names])
+        self._foot_geoms = np.array([m.geom(f"{leg}_foot").id for leg in quadruped.LEGS])
+        self._floor = m.geom("floor").id
+        self._gyro = m.sensor("gyro").adr[0]
+
+    def initial_qpos(self) -> np.ndarray:
+        qpos = self.model.qpos0.copy()
+        qpos[2] = 0.283  # the torso's standing height
+        qpos[self._qadr] = quadruped.stand_pose()
+        return qpos
+
+    # --- the reference gait ---------------------------------------------------------------
+    def phase(self, time: float | None = None) -> float:
+        """The gait phase in [0, 1) at `time` (now by default)."""
+        t = self.data.time if time is None else time
+        return float((t * self.frequency) % 1.0)
+
+    def reference_feet(self, time: float) -> np.ndarray:
+        """Each foot's reference offset from its standing position (4, 3), m."""
+        raise NotImplementedError
+
+    def reference_joints(self, time: float | None = None) -> np.ndarray:
+        """q_ref: the 12 joint angles that put the feet at their reference."""
+        t = self.data.time if time is None else time
+        feet = self._stand_feet + self.reference_feet(t)
+        return np.concatenate([leg.inverse(f) for leg, f in zip(self._legs, feet, strict=True)])
+
+    def _thetas(self, time: float) -> np.ndarray:
+        return 2 * np.pi * self.frequency * time + np.asarray(TROT_PHASE)
+
+    # --- acting and sensing ---------------------------------------------------------------
+    def set_control(self, action: np.ndarray) -> None:
+        self._action = np.clip(action, -1.0, 1.0)
+        # Aim at the reference of the middle of the coming control step.
+        t = self.data.time + 0.5 * self.dt
+        feet = self._stand_feet + self.reference_feet(t) + RESIDUAL_M * self._action.reshape(4, 3)
+        targets = np.concatenate([leg.inverse(f) for leg, f in zip(self._legs, feet, strict=True)])
+        self.data.ctrl[self._servos] = targets
+
+    def advance(self, nstep: int) -> None:
+        # Take the reading the delayed sensor will return inside this control step.
+        lag = min(nstep - 1, int(round(self.sensor.delay / self.model.opt.timestep)))
+        if lag > 0:
+            super().advance(nstep - lag)
+            self.sensor.observe(self.data.time, self.observe())
+            super().advance(lag)
+        else:
+            super().advance(nstep)
+
+    def feet_in_contact(self) -> np.ndarray:
+        """1 for each foot (FR, FL, RR, RL) touching the floor, else 0."""
+        d = self.data
+        touching = np.zeros(4)
+        for c in d.contact[: d.ncon]:
+            for k, g in enumerate(self._foot_geoms):
+                if {int(c.geom1), int(c.geom2)} == {int(g), self._floor}:
+                    touching[k] = 1.0
+        return touching
+
+    def observe(self) -> np.ndarray:
+        d = self.data
+        return np.concatenate(
+            [
+                d.sensordata[self._gyro : self._gyro + 3],
+                _rpy(d.qpos[3:7]),
+                d.qpos[self._qadr],
+                self.feet_in_contact(),
+                [self.phase()],
+            ]
+        )
+
+    def tracking(self) -> float:
+        """exp(-20 |q - q_ref|): how closely the joints follow the reference gait."""
+        error = np.linalg.norm(self.data.qpos[self._qadr] - self.reference_joints())
+        return float(np.exp(-20.0 * error))
+
+    def _info(self) -> dict[str, Any]:
+        return {**super()._info(), "x": float(self.data.qpos[0]), "tracking": self.tracking()}
+
+
+class QuadrupedInPlace(QuadrupedTrot):
+    """Trotting in place: feet lift and land where they stand; the body keeps still."""
+
+    def reference_feet(self, time: float) -> np.ndarray:
+        out = np.zeros((4, 3))
+        out[:, 2] = self.amplitude * np.maximum(0.0, np.sin(self._thetas(time)))
+        return out
+
+    def reward(self) -> float:
+        com_speed = np.linalg.norm(self.data.subtree_linvel[self.model.body("torso").id])
+        effort = 1e-3 * float(self._action @ self._action)
+        return 0.5 * self.tracking() + 0.5 * float(np.exp(-10.0 * com_speed)) - effort
+
+
+class QuadrupedWalk(QuadrupedTrot):
+    """Walking forward (+x) on a trot whose feet swing forward while lifted."""
+
+    def reference_feet(self, time: float) -> np.ndarray:
+        theta = self._thetas(time)
+        out = np.zeros((4, 3))
+        out[:, 0] = self.amplitude * np.sin(theta)
+        out[:, 2] = self.amplitude * np.maximum(0.0, np.cos(theta))
+        return out
+
+    def reward(self) -> float:
+        yaw = abs(_rpy(self.data.qpos[3:7])[2])
+        forward = min(float(self.data.qvel[0]), 0.6)
+        effort = 1e-3 * float(self._action @ self._action)
+        return 0.5 * self.tracking() + 0.6 * float(np.exp(-10.0 * yaw)) + forward - effort

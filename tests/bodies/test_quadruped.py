@@ -1,0 +1,62 @@
+import mujoco
+import numpy as np
+import pytest
+
+from fallsafe.bodies import quadruped
+from fallsafe.errors import FallsafeError
+
+
+def _standing(model, seconds=2.0):
+    data = mujoco.MjData(model)
+    qadr = [model.joint(n).qposadr[0] for n in quadruped.joint_names()]
+    data.qpos[2] = 0.283
+    data.qpos[qadr] = quadruped.stand_pose()
+    data.ctrl[:] = quadruped.stand_pose()
+    mujoco.mj_step(model, data, int(seconds / model.opt.timestep))
+    return data
+
+
+def test_the_quadruped_has_the_a1_figures_and_stands_on_four_feet():
+    model = quadruped.build()
+    assert model.body_subtreemass[1] == pytest.approx(12.453, abs=1e-3)
+    assert model.nu == 12 and model.opt.timestep == pytest.approx(0.002)
+    assert (model.actuator_forcerange[:, 1] == quadruped.TORQUE_LIMIT).all()
+    data = _standing(model)
+    feet = {model.geom(f"{leg}_foot").id for leg in quadruped.LEGS}
+    touching = {int(c.geom1) for c in data.contact[: data.ncon]} | {
+        int(c.geom2) for c in data.contact[: data.ncon]
+    }
+    assert feet <= touching
+    assert 0.25 < data.qpos[2] < 0.30
+    assert abs(data.qpos[0]) < 0.05  # it stands where it was put
+
+
+def test_parameters_set_the_ground_masses_and_servos():
+    nominal = quadruped.build()
+    model = quadruped.build()
+    values = {
+        "contact_stiffness": 20000.0,
+        "contact_damping": 300.0,
+        "torso_mass": 6.0,
+        "kp": 80.0,
+        "friction": 0.5,
+    }
+    quadruped.apply(model, nominal, values)
+    floor = model.geom("floor").id
+    np.testing.assert_allclose(model.geom_solref[floor], [-20000.0, -300.0])
+    assert model.geom_friction[floor, 0] == 0.5
+    assert model.body("torso").mass[0] == pytest.approx(6.0)
+    assert (model.actuator_gainprm[:, 0] == 80.0).all()
+    # A softer ground lets the robot sink deeper.
+    soft = quadruped.build()
+    quadruped.apply(soft, nominal, {"contact_stiffness": 300.0})
+    assert _standing(soft).qpos[2] < _standing(model).qpos[2] - 0.005
+    with pytest.raises(FallsafeError, match="torso_mass"):
+        quadruped.apply(model, nominal, {"torso_mass": 1000.0})
+
+
+def test_suspended_the_torso_is_fixed_in_the_air():
+    model = quadruped.build(suspended=True)
+    assert model.nq == 12
+    data = _standing(model, 1.0)
+    assert data.ncon == 0

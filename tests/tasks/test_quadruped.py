@@ -1,0 +1,71 @@
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+import fallsafe  # noqa: F401  registers the ids
+from fallsafe.tasks import QUADRUPED_IN_PLACE, QUADRUPED_WALK
+
+
+@pytest.mark.parametrize("task", [QUADRUPED_IN_PLACE, QUADRUPED_WALK])
+def test_the_reference_trot_keeps_the_quadruped_up_for_a_whole_episode(task):
+    env = gym.make(task)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (23,) and env.action_space.shape == (12,)
+    steps, fell = 0, False
+    while True:
+        obs, reward, terminated, truncated, info = env.step(np.zeros(12, dtype=np.float32))
+        steps += 1
+        fell |= terminated
+        if terminated or truncated:
+            break
+    assert not fell and steps == 200  # 10 s at 20 Hz
+    assert np.isfinite(obs).all() and 0.0 <= obs[-1] < 1.0
+
+
+def test_the_reference_lifts_diagonal_pairs_in_turn():
+    env = gym.make(QUADRUPED_IN_PLACE).unwrapped
+    env.reset(seed=0)
+    lift = np.array([env.reference_feet(t)[:, 2] for t in np.arange(0, 0.5, 0.025)])
+    fr, fl, rr, rl = lift.T
+    np.testing.assert_allclose(fr, rl)
+    np.testing.assert_allclose(fl, rr)
+    assert (fr * fl == 0).all() and fr.max() == pytest.approx(0.05, rel=0.05)
+    # The walking reference swings each foot forward while it is lifted.
+    walk = gym.make(QUADRUPED_WALK).unwrapped
+    walk.reset(seed=0)
+    t = np.arange(0, 0.5, 0.01)
+    x = np.array([walk.reference_feet(s)[0, 0] for s in t])
+    z = np.array([walk.reference_feet(s)[0, 2] for s in t])
+    assert (np.diff(x)[z[:-1] > 0.01] > 0).all()
+
+
+def test_residual_actions_move_the_feet():
+    env = gym.make(QUADRUPED_IN_PLACE).unwrapped
+    env.reset(seed=0)
+    env.step(np.zeros(12))
+    still = env.data.ctrl.copy()
+    env.reset(seed=0)
+    forward = np.tile([1.0, 0.0, 0.0], 4)
+    env.step(forward)
+    moved = env.data.ctrl.copy()
+    assert not np.allclose(still, moved)
+    # Feet moved forward: the hips swing forward (smaller hip angles).
+    assert (moved[1::3] < still[1::3]).all()
+
+
+def test_the_sensing_delay_is_kept_within_a_control_step():
+    env = gym.make(QUADRUPED_IN_PLACE).unwrapped
+    env.reset(seed=0, options={"params": {"sensor_delay": 0.024}})
+    history = []
+    for _ in range(5):
+        obs, *_ = env.step(np.zeros(12))
+        history.append((obs, env.data.qpos.copy()))
+    # The observed joint angles lag the true ones by 12 physics steps (24 ms), not 25.
+    env2 = gym.make(QUADRUPED_IN_PLACE).unwrapped
+    env2.reset(seed=0)
+    for _ in range(4):
+        env2.step(np.zeros(12))
+    env2.set_control(np.zeros(12))
+    mujoco.mj_step(env2.model, env2.data, 25 - 12)
+    np.testing.assert_allclose(history[4][0][6:18], env2.observe()[6:18], atol=1e-5)
