@@ -137,6 +137,11 @@ PARAMETERS: tuple[Parameter, ...] = (
 
 
 def build(suspended: bool = False, elliptic_cones: bool = False) -> mujoco.MjModel:
+    """The compiled `build_spec(suspended, elliptic_cones)`."""
+    return build_spec(suspended, elliptic_cones).compile()
+
+
+def build_spec(suspended: bool = False, elliptic_cones: bool = False) -> mujoco.MjSpec:
     """The quadruped at its nominal figures, standing on the floor (`suspended`: the torso
     fixed 0.6 m above it, as when a robot hangs in a harness). Set parameter values with
     `fallsafe.params.apply_to_model` and this module's `PARAMETERS`.
@@ -158,6 +163,7 @@ def build(suspended: bool = False, elliptic_cones: bool = False) -> mujoco.MjMod
     if not suspended:
         torso.add_freejoint(name="root")
     torso.mass = TORSO_MASS
+    torso.ipos = [0, 0, 0]  # stated, so that to_xml writes the inertial out
     lx, ly, lz = TORSO_SIZE
     torso.inertia = [TORSO_MASS / 12 * (b * b + c * c) for b, c in ((ly, lz), (lx, lz), (lx, ly))]
     torso.add_geom(name="torso", type=mujoco.mjtGeom.mjGEOM_BOX, size=[lx / 2, ly / 2, lz / 2])
@@ -176,8 +182,7 @@ def build(suspended: bool = False, elliptic_cones: bool = False) -> mujoco.MjMod
         objname="imu",
         objtype=mujoco.mjtObj.mjOBJ_SITE,
     )
-    model = spec.compile()
-    return model
+    return spec
 
 
 def _add_leg(spec: mujoco.MjSpec, torso: mujoco.MjsBody, leg: str) -> None:
@@ -185,6 +190,7 @@ def _add_leg(spec: mujoco.MjSpec, torso: mujoco.MjsBody, leg: str) -> None:
     front = 1.0 if leg.startswith("F") else -1.0
     hip = torso.add_body(name=f"{leg}_hip", pos=[front * HIP_OFFSET[0], side * HIP_OFFSET[1], 0])
     hip.mass = HIP_MASS
+    hip.ipos = [0, 0, 0]
     hip.inertia = [4.7e-4, 8.1e-4, 5.5e-4]
     hip.add_joint(name=f"{leg}_abduction", axis=[1, 0, 0], range=list(ABDUCTION_RANGE))
     hip.add_geom(

@@ -12,19 +12,21 @@ from fallsafe.errors import FallsafeError
 ROBOTS = ("stand-in", "quadruped")
 
 
-def _robot_model(model: str):
+def _robot_model(model: str, flag: str = "--model"):
     from fallsafe.methods.sysid.simulate import RobotModel
 
     if model == "quadruped":
         return RobotModel.quadruped()
     if model.endswith(".xml"):
         return RobotModel.from_file(model)
-    raise FallsafeError(f"--model '{model}': expected 'quadruped' or an MJCF .xml file")
+    raise FallsafeError(f"{flag} '{model}': expected 'quadruped' or an MJCF .xml file")
 
 
 def trajectories_command(
     robot: str = typer.Option(
-        "stand-in", help="stand-in (a robot with hidden dynamics) or quadruped (the nominal model)"
+        "stand-in",
+        help="stand-in (a robot with hidden dynamics), quadruped (the nominal model) or an "
+        "MJCF .xml with the quadruped's names",
     ),
     robot_seed: int = typer.Option(0, help="seed of the stand-in's hidden parameter values"),
     suspended: int = typer.Option(30, help="trajectories with the torso held in the air"),
@@ -46,11 +48,11 @@ def trajectories_command(
     from fallsafe.learn.artifacts import check_out_folder
     from fallsafe.methods.sysid.protocols import protocol_commands
     from fallsafe.methods.sysid.recording import PROTOCOLS, Recording
-    from fallsafe.methods.sysid.simulate import RobotModel, Simulator
+    from fallsafe.methods.sysid.simulate import Simulator
     from fallsafe.methods.sysid.standin import StandInRobot
 
-    if robot not in ROBOTS:
-        raise FallsafeError(f"--robot '{robot}': expected one of {list(ROBOTS)}")
+    if robot not in ROBOTS and not robot.endswith(".xml"):
+        raise FallsafeError(f"--robot '{robot}': expected one of {list(ROBOTS)} or a .xml file")
     if not (0 <= suspended <= 10_000 and 0 <= ground <= 10_000 and suspended + ground >= 1):
         raise FallsafeError(
             f"--suspended {suspended} --ground {ground}: expected counts 0-10000, not both 0"
@@ -74,7 +76,7 @@ def trajectories_command(
     else:
         import numpy as np
 
-        model = RobotModel.quadruped()
+        model = _robot_model(robot, "--robot")
         protocol = [PROTOCOLS[0]] * suspended + [PROTOCOLS[1]] * ground
         samples = int(round(seconds * rate))
         commands = protocol_commands(

@@ -92,3 +92,16 @@ def test_a_model_file_without_the_quadrupeds_bodies_is_refused(tmp_path):
     (tmp_path / "broken.xml").write_text("<mujoco><worldbody>")
     with pytest.raises(FallsafeError, match="does not load"):
         RobotModel.from_file(tmp_path / "broken.xml")
+
+
+def test_a_model_file_with_the_quadrupeds_names_replays_like_the_quadruped(robot, tmp_path):
+    from fallsafe.bodies import quadruped
+
+    xml = tmp_path / "quadruped.xml"
+    xml.write_text(quadruped.build_spec().to_xml())
+    from_file = RobotModel.from_file(xml)
+    assert from_file.nominal["suspended"].nq == 12
+    rec = _recording(robot, {"kp": 70.0}, ["suspended"], seconds=0.5)
+    with Simulator(from_file) as simulator:
+        states = simulator.simulate(rec, [{"kp": 70.0}])[0]
+    np.testing.assert_allclose(states, rec.states, atol=1e-8)

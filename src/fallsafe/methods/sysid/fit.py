@@ -247,6 +247,21 @@ def _load(folder: Path, config: FitConfig) -> dict[str, Any]:
     return state
 
 
+def heldout_trajectory_errors(
+    robot: RobotModel,
+    recording: Recording,
+    values: Sequence[Mapping[str, float]],
+    scale: np.ndarray,
+    threads: int = 1,
+) -> np.ndarray:
+    """Each trajectory's error (K, N) on `recording` under each full parameter set
+    (unnamed parameters nominal)."""
+    defaults = {p.name: p.default for p in robot.space.parameters}
+    with Simulator(robot, threads) as simulator:
+        simulated = simulator.simulate(recording, [defaults | dict(v) for v in values])
+    return trajectory_errors(simulated, recording, scale)
+
+
 def heldout_errors(
     robot: RobotModel,
     recording: Recording,
@@ -255,9 +270,7 @@ def heldout_errors(
     threads: int = 1,
 ) -> list[float]:
     """J on `recording` of each full parameter set (unnamed parameters nominal)."""
-    defaults = {p.name: p.default for p in robot.space.parameters}
-    with Simulator(robot, threads) as simulator:
-        return errors(simulator, recording, [defaults | dict(v) for v in values], scale).tolist()
+    return heldout_trajectory_errors(robot, recording, values, scale, threads).mean(-1).tolist()
 
 
 def relative_error(fitted: float, true: float) -> float:

@@ -84,7 +84,7 @@ class RobotModel:
             ground = spec.compile()
         except (ValueError, OSError) as err:
             first = str(err).splitlines()[0] if str(err) else type(err).__name__
-            raise FallsafeError(f"--model '{path}' does not load ({first})") from None
+            raise FallsafeError(f"model file '{path}' does not load ({first})") from None
         needed = {
             "torso",
             *(f"{leg}_{part}" for leg in quadruped.LEGS for part in ("thigh", "calf")),
@@ -94,15 +94,15 @@ class RobotModel:
         )
         if missing:
             raise FallsafeError(
-                f"--model '{path}' has no bodies {missing}: expected the quadruped's names "
+                f"model file '{path}' has no bodies {missing}: expected the quadruped's names "
                 "(torso, <leg>_thigh, <leg>_calf for legs FR, FL, RR, RL)"
             )
         if mujoco.mj_name2id(ground, mujoco.mjtObj.mjOBJ_GEOM, "floor") < 0:
-            raise FallsafeError(f"--model '{path}' has no geom named 'floor'")
+            raise FallsafeError(f"model file '{path}' has no geom named 'floor'")
         torso = spec.body("torso")
         free = [j for j in torso.joints if j.type == mujoco.mjtJoint.mjJNT_FREE]
         if not free:
-            raise FallsafeError(f"--model '{path}': the torso has no free joint")
+            raise FallsafeError(f"model file '{path}': the torso has no free joint")
         spec.delete(free[0])
         torso.pos = [torso.pos[0], torso.pos[1], 0.6]
         suspended = spec.compile()
