@@ -61,3 +61,18 @@ def test_an_unreachable_ray_address_is_one_line_within_seconds(capfd):
     with pytest.raises(SystemExit):
         main(["evaluate", "region", "--ray", "nowhere", "--directions", "1"])
     assert "expected 'auto' or HOST:PORT" in capfd.readouterr().err
+
+
+def test_ray_without_its_extra_is_one_line_naming_the_extra(monkeypatch, capfd):
+    import importlib.util
+
+    from fallsafe.cli import main
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "ray" else real(name, *a)
+    )
+    with pytest.raises(SystemExit) as exit_info:
+        main(["evaluate", "region", "--ray", "auto", "--directions", "1"])
+    assert exit_info.value.code == 2
+    assert "pip install 'fallsafe[cluster]'" in capfd.readouterr().err

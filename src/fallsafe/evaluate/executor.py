@@ -86,7 +86,15 @@ def _context():
 
 def check_ray_address(address: str, timeout: float = 3.0) -> None:
     """Refuse, in one line and within `timeout` seconds, a Ray address that nothing answers
-    at (Ray itself retries for minutes and logs each try). 'auto' is Ray's to resolve."""
+    at (Ray itself retries for minutes and logs each try), or Ray not installed. 'auto' is
+    Ray's to resolve."""
+    import importlib.util
+
+    if importlib.util.find_spec("ray") is None:
+        raise FallsafeError(
+            f"--ray {address}: Ray is not installed; install the cluster extra: "
+            "pip install 'fallsafe[cluster]'"
+        )
     if address == "auto":
         return
     host, sep, port = address.removeprefix("ray://").rpartition(":")
