@@ -35,6 +35,22 @@ from fallsafe.methods.sysid.standin import StandInRobot
 from fallsafe.report.sysid_plot import plot_convergence
 
 
+def torso_mass_scan(data, truth: dict, scale, threads: int) -> dict:
+    """J on the ground trajectories against the torso's mass, every other parameter at the
+    stand-in's value, in the fitted model and in one with the stand-in's friction cones:
+    where each has its minimum shows what the contact model's difference does to the
+    identified mass."""
+    ground = data.subset([i for i, p in enumerate(data.protocol) if p == "ground"])
+    masses = np.round(np.linspace(3.0, 7.0, 9), 2).tolist()
+    out = {"torso_mass_kg": masses, "true": truth["torso_mass"]}
+    for name, elliptic in (("fitted_model", False), ("stand_in_cones", True)):
+        robot = RobotModel.quadruped(elliptic_cones=elliptic)
+        values = [{**truth, "torso_mass": m} for m in masses]
+        out[name] = heldout_errors(robot, ground, values, scale, threads)
+        out[f"{name}_best_kg"] = masses[int(np.argmin(out[name]))]
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot-seed", type=int, default=0, help="the stand-in's hidden draw")
@@ -116,6 +132,7 @@ def main() -> None:
     }
     both["relative_error"] = relative_error(both["fitted"], both["true"])
     within = [n for n, p in parameters.items() if p["relative_error"] <= 0.10]
+    scan = torso_mass_scan(data, truth, scale, args.threads)
     report = {
         "budget": {
             "fit_trajectories": {"suspended": args.suspended, "ground": args.ground},
@@ -133,6 +150,7 @@ def main() -> None:
         "fit_error": result["error"],
         "heldout_error": held,
         "heldout_error_reduction": held["all"]["reduction"],
+        "torso_mass_scan": scan,
         "thesis_targets": {"relative_error": 0.10, "heldout_error_reduction": 10.0},
         "wall_time_s": {
             "recording": record_s,
