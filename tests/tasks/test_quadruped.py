@@ -69,3 +69,44 @@ def test_the_sensing_delay_is_kept_within_a_control_step():
     env2.set_control(np.zeros(12))
     mujoco.mj_step(env2.model, env2.data, 25 - 12)
     np.testing.assert_allclose(history[4][0][6:18], env2.observe()[6:18], atol=1e-5)
+
+
+def _rollout(env, params, steps=40):
+    env.reset(seed=0, options={"params": params})
+    states = []
+    for _ in range(steps):
+        env.step(np.zeros(12))
+        states.append(env.data.qpos.copy())
+    return np.array(states)
+
+
+def test_transfer_ranges_every_parameter_acts_and_testing_lies_outside_training():
+    from fallsafe.tasks.quadruped import QuadrupedWalk
+
+    space = QuadrupedWalk.parameter_space()
+    assert set(space.subset(True)) == {"kp", "kd", "torso_mass", "thigh_mass", "calf_mass"}
+    env = gym.make(QUADRUPED_WALK).unwrapped
+    nominal = _rollout(env, {})
+    for name in space.names:
+        train, test = space.train[name], space.test[name]
+        if not space.get(name).observable:
+            assert test.high < train.low or test.low > train.high, name
+        if name == "sensor_delay":
+            continue  # changes what is observed, not the motion
+        changed = _rollout(env, {name: test.high})
+        assert np.abs(changed - nominal).max() > 1e-3, name
+
+
+def test_observed_parameters_are_appended_and_a_restored_state_replays():
+    env = gym.make(QUADRUPED_WALK, observed=["kp", "friction"]).unwrapped
+    obs, _ = env.reset(seed=0, options={"params": {"kp": 90.0, "friction": 0.9}})
+    assert obs.shape == (25,) and env.observation_space.shape == (25,)
+    np.testing.assert_allclose(obs[-2:], [1.0, 0.0], atol=1e-6)  # kp at the top of 40-90
+    for _ in range(3):
+        env.step(np.zeros(12))
+    qpos, qvel, time = env.data.qpos.copy(), env.data.qvel.copy(), env.data.time
+    after = [env.step(np.full(12, 0.3))[0] for _ in range(3)]
+    restored = env.restore_state(qpos, qvel, time)
+    assert restored.shape == (25,)
+    again = [env.step(np.full(12, 0.3))[0] for _ in range(3)]
+    np.testing.assert_allclose(again, after, atol=1e-6)

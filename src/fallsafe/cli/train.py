@@ -135,7 +135,9 @@ def falling(
 def transfer(
     config: Path = typer.Option(None, "--config", help="YAML file of settings"),
     sets: list[str] = typer.Option(None, "--set", help=SET_HELP),
-    task: str = typer.Option(None, help="cartpole, hopper or walker2d [cartpole]"),
+    task: str = typer.Option(
+        None, help="cartpole, hopper, walker2d, quadruped-in-place or quadruped-walk [cartpole]"
+    ),
     method: str = typer.Option(None, help="eap, dr or up [eap]"),
     steps: int = typer.Option(None, help="budget in environment steps [per task]"),
     horizon: int = typer.Option(None, help="EAP: T, steps ahead of the error [5]"),

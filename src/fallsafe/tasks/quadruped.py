@@ -17,11 +17,18 @@ while it moves forward (the thesis writes z = A sin(theta - pi/2), whose sign de
 its x axis). The state (23 numbers): gyro (3), roll, pitch, yaw (3), joint angles (12),
 feet in contact (4), gait phase in [0, 1). The sensing delay (`sensor_delay`, s) is
 sampled within the control step, so 25 ms is 25 ms, not a whole 50 ms step.
+
+For zero-shot transfer (`fallsafe.methods.transfer`) the tasks draw parameters from
+`TRAIN_RANGES` and `TEST_RANGES` (observable mu: servo gains and masses; hidden nu: joint
+damping, the ground's softness and friction, sensing delay; testing puts the hidden ones
+outside training: softer, more slippery ground, stiffer joints, longer delay), and
+`observed=[names]` appends those parameters, normalised to [-1, 1] over their training
+range, to the observation.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import mujoco
@@ -38,6 +45,29 @@ RESIDUAL_M = 0.05  # m, the largest residual a policy adds to a foot's reference
 EPISODE_SECONDS = 10.0
 #: gait phase offsets of the legs, in `quadruped.LEGS` order (FR, FL, RR, RL)
 TROT_PHASE = (0.0, np.pi, np.pi, 0.0)
+
+#: training ranges of the transfer experiments (within the stand-in robot's draws)
+TRAIN_RANGES: dict[str, tuple[float, float]] = {
+    "kp": (40.0, 90.0),
+    "kd": (1.0, 3.5),
+    "torso_mass": (4.0, 6.5),
+    "thigh_mass": (0.8, 1.3),
+    "calf_mass": (0.15, 0.35),
+    "damping": (0.2, 1.2),
+    "contact_stiffness": (2000.0, 15000.0),
+    "contact_damping": (50.0, 200.0),
+    "friction": (0.6, 1.2),
+    "sensor_delay": (0.02, 0.03),
+}
+#: testing ranges: observable ones as in training, hidden ones outside it
+TEST_RANGES: dict[str, tuple[float, float]] = {
+    **TRAIN_RANGES,
+    "damping": (1.5, 2.5),
+    "contact_stiffness": (300.0, 1000.0),
+    "contact_damping": (20.0, 40.0),
+    "friction": (0.3, 0.5),
+    "sensor_delay": (0.035, 0.05),
+}
 
 
 def _rpy(quat: np.ndarray) -> np.ndarray:
@@ -65,7 +95,10 @@ class QuadrupedTrot(PushableEnv):
         frequency: float = 2.0,
         init_noise: float = 0.01,
         render_mode: str | None = None,
+        observed: Sequence[str] | None = None,
     ):
+        """`observed`: parameters appended to the observation (normalised over their
+        training range), for policies that are given them."""
         self.amplitude = float(amplitude)
         self.frequency = float(frequency)
         self._legs = [
@@ -82,20 +115,43 @@ class QuadrupedTrot(PushableEnv):
             [leg.forward(q) for leg, q in zip(self._legs, pose, strict=True)]
         )
         frame_skip = round(1.0 / (CONTROL_HZ * quadruped.TIMESTEP))
+        self.space = self.parameter_space()
+        self._observed = [self.space.get(n).name for n in observed or []]
         super().__init__(frame_skip, "height:torso:0.14", params, init_noise, render_mode)
         self.action_space = Box(-1.0, 1.0, (12,), dtype=np.float32)
-        self.observation_space = Box(-np.inf, np.inf, (23,), dtype=np.float32)
+        size = 23 + len(self._observed)
+        self.observation_space = Box(-np.inf, np.inf, (size,), dtype=np.float32)
         self._action = np.zeros(12)
 
     @classmethod
     def parameter_space(cls) -> ParameterSpace:
-        """The quadruped's parameters over their whole bounds."""
-        return ParameterSpace(
-            {p.name: p.bounds for p in quadruped.PARAMETERS}, parameters=quadruped.PARAMETERS
-        )
+        """The quadruped's parameters with their training and testing ranges."""
+        return ParameterSpace(TRAIN_RANGES, TEST_RANGES, parameters=quadruped.PARAMETERS)
 
     def parameter(self, name: str) -> Parameter:
-        return self.parameter_space().get(name)
+        return self.space.get(name)
+
+    def restore_state(self, qpos: np.ndarray, qvel: np.ndarray, time: float = 0.0) -> np.ndarray:
+        """Put the simulation in (qpos, qvel) at `time` (the gait's phase follows it) as at
+        an episode's start and return the observation (the delayed sensor holds only this
+        state's reading)."""
+        self.data.qpos[:], self.data.qvel[:] = qpos, qvel
+        self.data.time = time
+        mujoco.mj_forward(self.model, self.data)
+        self.fall_time = None
+        self._last_time = float(self.data.time)
+        self.sensor.reset()
+        return self._observation()
+
+    def set_params(self, values: Mapping[str, float]) -> None:
+        super().set_params(values)
+        self._param_obs = self.space.normalise(self.space.complete(values), self._observed)
+
+    def _observation(self) -> np.ndarray:
+        obs = super()._observation()
+        if not self._observed:
+            return obs
+        return np.concatenate([obs, self._param_obs]).astype(self.observation_space.dtype)
 
     def build_model(self, build_params: Mapping[str, float]) -> mujoco.MjModel:
         return quadruped.build()

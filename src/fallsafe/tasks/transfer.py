@@ -223,10 +223,11 @@ class TransferEnv:
         """The hidden parameters nu, normalised alike."""
         return self.space.normalise(self._params, self.space.subset(False))
 
-    def restore_state(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
-        """Put the simulation in (qpos, qvel), as at the start of an episode (the delay
-        buffer holds only this state's observation), and return the observation."""
+    def restore_state(self, qpos: np.ndarray, qvel: np.ndarray, time: float = 0.0) -> np.ndarray:
+        """Put the simulation in (qpos, qvel) at `time`, as at the start of an episode (the
+        delay buffer holds only this state's observation), and return the observation."""
         self.set_state(qpos, qvel)
+        self.data.time = time
         obs = self._get_obs()
         self._history = deque([obs] * (self._delay_steps + 1), maxlen=self._delay_steps + 1)
         return self._observation(obs)

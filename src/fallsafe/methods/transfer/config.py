@@ -6,18 +6,54 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from fallsafe.tasks import CARTPOLE, HOPPER, WALKER2D
+from fallsafe.tasks import (
+    CARTPOLE,
+    HOPPER,
+    QUADRUPED_IN_PLACE,
+    QUADRUPED_WALK,
+    WALKER2D,
+)
 
-TASKS = {"cartpole": CARTPOLE, "hopper": HOPPER, "walker2d": WALKER2D}
+TASKS = {
+    "cartpole": CARTPOLE,
+    "hopper": HOPPER,
+    "walker2d": WALKER2D,
+    "quadruped-in-place": QUADRUPED_IN_PLACE,
+    "quadruped-walk": QUADRUPED_WALK,
+}
 # The thesis's table: policy network and the projected error's size, per task.
-NETWORK = {"cartpole": [32, 16], "hopper": [32, 16], "walker2d": [64, 32]}
-ERROR_SIZE = {"cartpole": 2, "hopper": 4, "walker2d": 5}
+NETWORK = {
+    "cartpole": [32, 16],
+    "hopper": [32, 16],
+    "walker2d": [64, 32],
+    "quadruped-in-place": [64, 64, 64],
+    "quadruped-walk": [64, 64, 64],
+}
+ERROR_SIZE = {
+    "cartpole": 2,
+    "hopper": 4,
+    "walker2d": 5,
+    "quadruped-in-place": 6,
+    "quadruped-walk": 6,
+}
 # Default budgets on 2 cores (environment steps per method, EAP's error samples included).
-BUDGET = {"cartpole": 200_000, "hopper": 1_000_000, "walker2d": 1_000_000}
+BUDGET = {
+    "cartpole": 200_000,
+    "hopper": 1_000_000,
+    "walker2d": 1_000_000,
+    "quadruped-in-place": 1_000_000,
+    "quadruped-walk": 1_000_000,
+}
 # The largest return of an episode, to normalise zero-shot returns: the pendulum earns 1
 # per step of 1000; the walkers have no hard maximum, so a method's best return over the
 # testing environments stands in (see fallsafe.methods.transfer.evaluate).
-MAX_RETURN = {"cartpole": 1000.0, "hopper": None, "walker2d": None}
+MAX_RETURN = {
+    "cartpole": 1000.0,
+    "hopper": None,
+    "walker2d": None,
+    "quadruped-in-place": None,
+    "quadruped-walk": None,
+}
 
 
 class TransferConfig(BaseModel):
@@ -25,8 +61,8 @@ class TransferConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
-    task: Literal["cartpole", "hopper", "walker2d"] = Field(
-        "cartpole", description="cartpole, hopper or walker2d"
+    task: Literal["cartpole", "hopper", "walker2d", "quadruped-in-place", "quadruped-walk"] = Field(
+        "cartpole", description="cartpole, hopper, walker2d, quadruped-in-place or -walk"
     )
     method: Literal["eap", "dr", "up"] = Field("eap", description="eap, dr or up")
     total_steps: int | None = Field(None, ge=1000, description="[per-task default]")

@@ -19,12 +19,13 @@ MeanAction = Callable[[np.ndarray], np.ndarray]
 
 
 class StateRecorder(VecEnvWrapper):
-    """Records every `every`-th step's simulator state of each sub-environment."""
+    """Records every `every`-th step's simulator state (qpos, qvel, time) of each
+    sub-environment (time: a task whose reference moves with it, such as a gait's phase)."""
 
     def __init__(self, venv: VecEnv, every: int = 10, capacity: int = 20_000) -> None:
         super().__init__(venv)
         self.every, self.capacity, self._count = every, capacity, 0
-        self.states: list[tuple[np.ndarray, np.ndarray]] = []
+        self.states: list[tuple[np.ndarray, np.ndarray, float]] = []
 
     def reset(self) -> np.ndarray:
         return self.venv.reset()
@@ -35,7 +36,7 @@ class StateRecorder(VecEnvWrapper):
         if self._count % self.every == 0:
             for env in self.venv.envs:  # a DummyVecEnv: the envs are here
                 data = env.unwrapped.data
-                self.states.append((data.qpos.copy(), data.qvel.copy()))
+                self.states.append((data.qpos.copy(), data.qvel.copy(), float(data.time)))
             del self.states[: max(0, len(self.states) - self.capacity)]
         return result
 
@@ -49,12 +50,14 @@ class EnvBatch:
             env.reset(seed=0)
 
     def start(
-        self, params: Sequence[dict[str, float]], states: Sequence[tuple[np.ndarray, np.ndarray]]
+        self,
+        params: Sequence[dict[str, float]],
+        states: Sequence[tuple[np.ndarray, np.ndarray, float]],
     ) -> np.ndarray:
         obs = []
-        for env, values, (qpos, qvel) in zip(self.envs, params, states, strict=False):
+        for env, values, (qpos, qvel, time) in zip(self.envs, params, states, strict=False):
             env.set_params(values)
-            obs.append(env.restore_state(qpos, qvel))
+            obs.append(env.restore_state(qpos, qvel, time))
         return np.array(obs)
 
     def step(self, actions: np.ndarray, obs: np.ndarray, alive: np.ndarray) -> np.ndarray:
