@@ -22,10 +22,10 @@ from fallsafe.learn.artifacts import (
     run_checkpoint,
     save_checkpoint,
     save_model,
-    write_json,
     write_manifest,
 )
 from fallsafe.learn.vec_env import BatchedVecEnv
+from fallsafe.report.curve_plot import write_curve
 
 
 class _Episodes(BaseCallback):
@@ -219,7 +219,7 @@ class PPORun:
             )
         self.save_checkpoint(model)
         save_model(model, self.out / "policy.zip")
-        write_json(self.out / "curve.json", self.curve)
+        write_curve(self.out, self.curve, f"{self.method} (PPO)")
         last = [r for r in self.curve if "mean_return" in r][-5:]
         manifest = {
             "method": self.method,

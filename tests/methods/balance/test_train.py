@@ -39,6 +39,7 @@ def test_a_run_ships_policy_manifest_and_curve(tmp_path):
     assert saved["versions"]["mujoco"] and saved["algorithm"] == "PPO"
     assert len(saved["metrics"]["region"]["max_force_N"]) == 8
     curve = json.loads((tmp_path / "curve.json").read_text())
+    assert (tmp_path / "curve.png").is_file()
     assert [row["iteration"] for row in curve] == [1, 2]
     assert "region_area_N2" in curve[1] and "sampler_radii_N" in curve[0]
     assert zipfile.is_zipfile(tmp_path / "policy.zip")

@@ -23,6 +23,7 @@ def test_short_training_beats_the_untrained_mixture_on_the_same_states(tmp_path)
     )  # fmt: skip
     manifest = FallingTraining(config, tmp_path, log=lambda _: None).run()
     curve = json.loads((tmp_path / "curve.json").read_text())
+    assert (tmp_path / "curve.png").stat().st_size > 1000  # the same curve, drawn
     untrained, trained = curve[0], curve[-1]
     assert untrained["iteration"] == 0 and trained["iteration"] == 30
     assert trained["policy_mean_reward"] > untrained["policy_mean_reward"] + 0.1

@@ -40,6 +40,7 @@ from fallsafe.learn.artifacts import (
 from fallsafe.learn.push_sampling import AdaptivePushSampler, UniformPushSampler
 from fallsafe.learn.vec_env import BatchedVecEnv
 from fallsafe.methods.balance.config import BalanceConfig
+from fallsafe.report.curve_plot import write_curve
 from fallsafe.tasks import COMAN_BALANCE
 from fallsafe.tasks.coman_balance import ComanBalance
 
@@ -297,7 +298,9 @@ class BalanceTraining:
         self.save_checkpoint(model)
         final = self.measure_region(model, trials=self.config.final_trials)
         save_model(model, self.out / "policy.zip")
-        write_json(self.out / "curve.json", self.curve)
+        write_curve(
+            self.out, self.curve, f"push recovery: {self.config.problem}, {self.config.method}"
+        )
         finished = [r for r in self.curve if "mean_return" in r][-5:]
         manifest = {
             "method": "balance",

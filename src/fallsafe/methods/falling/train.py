@@ -31,7 +31,6 @@ from fallsafe.learn.artifacts import (
     require_same_config,
     run_checkpoint,
     save_checkpoint,
-    write_json,
     write_manifest,
 )
 from fallsafe.methods.falling.abstract import (
@@ -52,6 +51,7 @@ from fallsafe.methods.falling.mixture import (
     update,
 )
 from fallsafe.methods.falling.planner import DynamicProgrammingPlanner
+from fallsafe.report.curve_plot import write_curve
 
 EVAL_SEED = 2017  # the curve's initial states, shared by every run
 
@@ -336,7 +336,7 @@ class FallingTraining:
                 self.save(learner)
         self.save(learner)
         learner.net.save(self.out / "policy.pt")
-        write_json(self.out / "curve.json", self.curve)
+        write_curve(self.out, self.curve, "safe falling: the mixture of actor-critics")
         final = self.curve[-1]
         manifest = {
             "method": "falling",

@@ -59,6 +59,7 @@ from fallsafe.methods.relay.threshold import (
     rollout_failed,
 )
 from fallsafe.methods.relay.values import refit_value, value_of_observations, values
+from fallsafe.report.curve_plot import write_curve
 from fallsafe.tasks.relay import Gaussian, RelayStartMixin
 
 # How runs behaved before these settings existed: the Gini tree, no widening, one round
@@ -563,7 +564,7 @@ class RelayTraining:
         else:
             self.run_cl()
         final = self.curve[-1] if self.curve else self.record("final")
-        write_json(self.out / "curve.json", self.curve)
+        write_curve(self.out, self.curve, f"relay networks: {c.task}, {c.method}")
         manifest = {
             "method": f"relay-{c.method}",
             "task": c.task,

@@ -36,7 +36,6 @@ from fallsafe.learn.artifacts import (
     run_checkpoint,
     save_checkpoint,
     save_model,
-    write_json,
     write_manifest,
 )
 from fallsafe.methods.transfer.config import MAX_RETURN, TransferConfig
@@ -50,6 +49,7 @@ from fallsafe.methods.transfer.envs import (
 from fallsafe.methods.transfer.error import ErrorFunction
 from fallsafe.methods.transfer.policy import TransferPolicy
 from fallsafe.methods.transfer.rollout import StateRecorder, error_samples, evaluate_returns
+from fallsafe.report.curve_plot import write_curve
 
 
 class _Curve(BaseCallback):
@@ -257,7 +257,7 @@ class TransferTraining:
         save_model(self.model, self.out / "policy.zip")
         if c.method == "eap":
             self.error_fn.save(self.out / "error_function.pt")
-        write_json(self.out / "curve.json", self.curve)
+        write_curve(self.out, self.curve, f"zero-shot transfer: {c.task}, {c.method}")
         maximum = MAX_RETURN[c.task]
         metrics = {
             "test_returns": returns,
