@@ -84,3 +84,17 @@ def test_killed_eap_run_resumes_from_its_checkpoint(tmp_path, monkeypatch):
 def test_budget_too_small_for_eap_is_refused(tmp_path):
     with pytest.raises(FallsafeError, match="raise total_steps"):
         TransferTraining(_config(method="eap", total_steps=5000), tmp_path, **QUIET).run()
+
+
+@pytest.mark.slow
+def test_eap_trains_on_the_quadruped_given_its_observable_parameters(tmp_path):
+    config = TransferConfig(
+        task="quadruped-walk", method="eap", total_steps=6000, n_envs=2, n_steps=256,
+        rounds=1, error_samples=40, test_envs=2, n_train_envs=3, n_validation_envs=2,
+    )  # fmt: skip
+    manifest = TransferTraining(config, tmp_path, **QUIET).run()
+    assert manifest["task"] == "fallsafe/QuadrupedWalk-v0"
+    assert manifest["observed"] == ["kp", "kd", "torso_mass", "thigh_mass", "calf_mass"]
+    fit = manifest["metrics"]["error_fits"][0]
+    assert fit["samples"] == 40 and np.isfinite(fit["mse"])
+    assert len(manifest["metrics"]["test_returns"]) == 2
