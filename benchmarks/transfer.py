@@ -70,6 +70,11 @@ def main() -> None:
     parser.add_argument(
         "--sensitivity", action="store_true", help="sweep each parameter for seed 0's policies"
     )
+    parser.add_argument(
+        "--real", type=Path, default=None,
+        help="quadruped tasks: a sysid.json; test every policy on its stand-in robot (base, "
+        "a foam mat, a 3.4 kg load, both), told the identified values",
+    )  # fmt: skip
     args = parser.parse_args()
     steps = args.steps or BUDGET[args.task]
     args.root.mkdir(parents=True, exist_ok=True)
@@ -131,12 +136,78 @@ def main() -> None:
         result["sensitivity"] = _sensitivity(args.task, args.root / f"{args.task}-{steps // 1000}k")
         _plot_sensitivity(result["sensitivity"], RESULTS / f"transfer_{args.task}_sensitivity.png")
     path = write(f"transfer_{args.task}.json", result)
+    if args.real is not None:
+        prefix = args.root / f"{args.task}-{steps // 1000}k"
+        folders = {
+            m: [f"{prefix}-{m}-s{s}" for s in range(args.seeds)] for m in ("eap", "dr", "up")
+        }
+        real = real_robot(folders, args.real)
+        real["budget"] = result["budget"]
+        print(f"real robot -> {write(f'transfer_{args.task}_real.json', real)}")
     _plot(runs, RESULTS / f"transfer_{args.task}.png", args.task)
     for key, row in table.items():
         print(f"{key:14s} normalised return {row['normalised_return_mean']:.3f} "
               f"+/- {row['normalised_return_std']:.3f}")  # fmt: skip
     print(f"EAP over DR {result['eap_over_dr']:+.0%}, over UP {result['eap_over_up']:+.0%} "
           f"(thesis +60..116%, +12..77%) -> {path}")  # fmt: skip
+
+
+#: The thesis's tests of the real robot, as changes to its parameters: T1 a soft foam mat,
+#: T2 an unknown 3.4 kg (7.5 lb) on the torso, T3 both.
+REAL_TESTS = {
+    "base": {},
+    "T1_foam_mat": {"contact_stiffness": 300.0, "contact_damping": 30.0},
+    "T2_load": {"torso_mass": 3.4},
+    "T3_both": {"contact_stiffness": 300.0, "contact_damping": 30.0, "torso_mass": 3.4},
+}
+
+
+def real_robot(folders: dict[str, list[str]], sysid_json: Path, episodes: int = 3) -> dict:
+    """Each policy on the sysid benchmark's stand-in robot (its hidden values, its contact
+    model, 25 ms sensing delay) under REAL_TESTS (the load adds to the torso's mass),
+    told the identified values (the nominal ones for what was not identified): distance
+    covered in 10 s (m), final yaw (deg), falls."""
+    import gymnasium as gym
+
+    from fallsafe.methods.sysid.standin import SOLIMP, StandInRobot
+    from fallsafe.methods.transfer.policy import TransferPolicy
+
+    sysid = json.loads(Path(sysid_json).read_text())
+    identified = {n: p["fitted"] for n, p in sysid["parameters"].items()}
+    truth = {**StandInRobot(sysid["stand_in"]["seed"]).reveal(), "sensor_delay": 0.025}
+    out: dict = {"identified": identified, "tests": REAL_TESTS, "methods": {}}
+    for method, paths in folders.items():
+        rows = {name: {"distance_m": [], "yaw_deg": [], "falls": 0} for name in REAL_TESTS}
+        for folder in paths:
+            policy, manifest = TransferPolicy.load(folder)
+            env = gym.make(
+                manifest["task"], observed=manifest["observed"], told=identified,
+                elliptic_cones=True, floor_solimp=SOLIMP,
+            ).unwrapped  # fmt: skip
+            for name, change in REAL_TESTS.items():
+                params = {**truth, **change}
+                if "torso_mass" in change:
+                    params["torso_mass"] = truth["torso_mass"] + change["torso_mass"]
+                for k in range(episodes):
+                    obs, info = env.reset(seed=k, options={"params": params})
+                    start = env.data.qpos[:2].copy()
+                    done = False
+                    while not done:
+                        obs, _, terminated, truncated, info = env.step(policy.act(obs[None])[0])
+                        done = terminated or truncated
+                    rows[name]["distance_m"].append(
+                        float(np.linalg.norm(env.data.qpos[:2] - start))
+                    )
+                    w, x, y, z = env.data.qpos[3:7]
+                    yaw = np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+                    rows[name]["yaw_deg"].append(float(yaw))
+                    rows[name]["falls"] += int(terminated)
+        for row in rows.values():
+            row["distance_mean_m"] = float(np.mean(row["distance_m"]))
+            row["distance_std_m"] = float(np.std(row["distance_m"]))
+            row["abs_yaw_mean_deg"] = float(np.mean(np.abs(row["yaw_deg"])))
+        out["methods"][method] = rows
+    return out
 
 
 def _sensitivity(task: str, prefix: Path) -> dict:

@@ -110,3 +110,20 @@ def test_observed_parameters_are_appended_and_a_restored_state_replays():
     assert restored.shape == (25,)
     again = [env.step(np.full(12, 0.3))[0] for _ in range(3)]
     np.testing.assert_allclose(again, after, atol=1e-6)
+
+
+def test_a_policy_can_be_told_other_values_than_the_simulated_ones():
+    told = {"torso_mass": 4.0}
+    env = gym.make(QUADRUPED_WALK, observed=["torso_mass"], told=told).unwrapped
+    obs, _ = env.reset(seed=0, options={"params": {"torso_mass": 6.5}})
+    assert obs[-1] == pytest.approx(-1.0)  # told 4.0, the bottom of 4.0-6.5
+    assert env.model.body("torso").mass[0] == pytest.approx(6.5)  # simulated as it is
+
+
+def test_another_contact_model_changes_the_motion():
+    plain = gym.make(QUADRUPED_WALK).unwrapped
+    other = gym.make(
+        QUADRUPED_WALK, elliptic_cones=True, floor_solimp=[0.8, 0.99, 0.003, 0.5, 3]
+    ).unwrapped
+    assert other.model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    assert np.abs(_rollout(plain, {}) - _rollout(other, {})).max() > 1e-3

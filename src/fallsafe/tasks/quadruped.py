@@ -96,9 +96,19 @@ class QuadrupedTrot(PushableEnv):
         init_noise: float = 0.01,
         render_mode: str | None = None,
         observed: Sequence[str] | None = None,
+        told: Mapping[str, float] | None = None,
+        elliptic_cones: bool = False,
+        floor_solimp: Sequence[float] | None = None,
     ):
         """`observed`: parameters appended to the observation (normalised over their
-        training range), for policies that are given them."""
+        training range), for policies that are given them. `told`: the values given for
+        them when they differ from the simulated ones (a robot's identified values, which
+        an unknown load on it changes). `elliptic_cones` and `floor_solimp` set another
+        contact model (MuJoCo's elliptic friction cones, the floor's constraint impedance),
+        for a robot that is not the model."""
+        self.told = dict(told or {})
+        self.elliptic_cones = bool(elliptic_cones)
+        self.floor_solimp = None if floor_solimp is None else [float(v) for v in floor_solimp]
         self.amplitude = float(amplitude)
         self.frequency = float(frequency)
         self._legs = [
@@ -145,7 +155,8 @@ class QuadrupedTrot(PushableEnv):
 
     def set_params(self, values: Mapping[str, float]) -> None:
         super().set_params(values)
-        self._param_obs = self.space.normalise(self.space.complete(values), self._observed)
+        given = self.space.complete({**values, **self.told})
+        self._param_obs = self.space.normalise(given, self._observed)
 
     def _observation(self) -> np.ndarray:
         obs = super()._observation()
@@ -154,7 +165,10 @@ class QuadrupedTrot(PushableEnv):
         return np.concatenate([obs, self._param_obs]).astype(self.observation_space.dtype)
 
     def build_model(self, build_params: Mapping[str, float]) -> mujoco.MjModel:
-        return quadruped.build()
+        model = quadruped.build(elliptic_cones=self.elliptic_cones)
+        if self.floor_solimp is not None:
+            model.geom_solimp[model.geom("floor").id] = self.floor_solimp
+        return model
 
     def _bind(self) -> None:
         super()._bind()
