@@ -171,6 +171,7 @@ def real_robot(folders: dict[str, list[str]], sysid_json: Path, episodes: int = 
 
     from fallsafe.methods.sysid.standin import SOLIMP, StandInRobot
     from fallsafe.methods.transfer.policy import TransferPolicy
+    from fallsafe.sim.sensors import roll_pitch_yaw
 
     sysid = json.loads(Path(sysid_json).read_text())
     identified = {n: p["fitted"] for n, p in sysid["parameters"].items()}
@@ -198,8 +199,7 @@ def real_robot(folders: dict[str, list[str]], sysid_json: Path, episodes: int = 
                     rows[name]["distance_m"].append(
                         float(np.linalg.norm(env.data.qpos[:2] - start))
                     )
-                    w, x, y, z = env.data.qpos[3:7]
-                    yaw = np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+                    yaw = np.degrees(roll_pitch_yaw(env.data.qpos[3:7])[2])
                     rows[name]["yaw_deg"].append(float(yaw))
                     rows[name]["falls"] += int(terminated)
         for row in rows.values():

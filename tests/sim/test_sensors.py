@@ -24,3 +24,14 @@ def test_imu_at_rest_feels_gravity_and_encoders_read_joints(standing_coman):
     assert np.linalg.norm(imu["angular_velocity"]) < 0.2
     enc = joint_encoders(env.model, env.data, ["right_knee", "left_knee"])
     np.testing.assert_allclose(enc["angle"], 0.4, atol=0.1)
+
+
+def test_roll_pitch_yaw_inverts_the_z_y_x_rotation():
+    from scipy.spatial.transform import Rotation
+
+    from fallsafe.sim.sensors import roll_pitch_yaw
+
+    angles = np.array([[0.3, -0.2, 1.1], [-1.0, 0.5, -2.5], [0.0, 0.0, 0.0]])  # roll, pitch, yaw
+    xyzw = Rotation.from_euler("ZYX", angles[:, ::-1]).as_quat()
+    wxyz = np.roll(xyzw, 1, axis=-1)
+    np.testing.assert_allclose(roll_pitch_yaw(wxyz), angles, atol=1e-12)

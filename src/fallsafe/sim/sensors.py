@@ -22,6 +22,16 @@ def imu_reading(model: mujoco.MjModel, data: mujoco.MjData, site: str) -> dict[s
     return {"angular_velocity": vel[:3], "linear_acceleration": acc[3:], "orientation": quat}
 
 
+def roll_pitch_yaw(quat: np.ndarray) -> np.ndarray:
+    """Roll, pitch and yaw (..., 3), rad, of unit quaternions (..., 4) in MuJoCo's
+    (w, x, y, z) order: the z-y-x Euler angles an IMU's orientation reads as."""
+    w, x, y, z = np.moveaxis(np.asarray(quat, dtype=float), -1, 0)
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.stack([roll, pitch, yaw], axis=-1)
+
+
 def joint_encoders(
     model: mujoco.MjModel, data: mujoco.MjData, joints: list[str]
 ) -> dict[str, np.ndarray]:

@@ -38,6 +38,7 @@ from gymnasium.spaces import Box
 from fallsafe.bodies import quadruped
 from fallsafe.control.leg_ik import Leg
 from fallsafe.params import Parameter, ParameterSpace
+from fallsafe.sim.sensors import roll_pitch_yaw
 from fallsafe.tasks.base import PushableEnv
 
 CONTROL_HZ = 20.0
@@ -68,15 +69,6 @@ TEST_RANGES: dict[str, tuple[float, float]] = {
     "friction": (0.3, 0.5),
     "sensor_delay": (0.035, 0.05),
 }
-
-
-def _rpy(quat: np.ndarray) -> np.ndarray:
-    """Roll, pitch, yaw (rad) of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = quat
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.array([roll, pitch, yaw])
 
 
 class QuadrupedTrot(PushableEnv):
@@ -239,7 +231,7 @@ class QuadrupedTrot(PushableEnv):
         return np.concatenate(
             [
                 d.sensordata[self._gyro : self._gyro + 3],
-                _rpy(d.qpos[3:7]),
+                roll_pitch_yaw(d.qpos[3:7]),
                 d.qpos[self._qadr],
                 self.feet_in_contact(),
                 [self.phase()],
@@ -280,7 +272,7 @@ class QuadrupedWalk(QuadrupedTrot):
         return out
 
     def reward(self) -> float:
-        yaw = abs(_rpy(self.data.qpos[3:7])[2])
+        yaw = abs(roll_pitch_yaw(self.data.qpos[3:7])[2])
         forward = min(float(self.data.qvel[0]), 0.6)
         effort = 1e-3 * float(self._action @ self._action)
         return 0.5 * self.tracking() + 0.6 * float(np.exp(-10.0 * yaw)) + forward - effort

@@ -19,6 +19,7 @@ from mujoco import rollout
 from fallsafe.errors import FallsafeError
 from fallsafe.methods.sysid.recording import PROTOCOLS, SETTLE_SECONDS, Recording
 from fallsafe.params import Parameter, ParameterSpace, apply_to_model
+from fallsafe.sim.sensors import roll_pitch_yaw
 
 #: the bodies a robot's model must have for the parameters that name them
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -145,14 +146,6 @@ def state_columns(model: mujoco.MjModel, joint_names: Sequence[str]) -> tuple[np
     return 1 + qadr, 1 + model.nq + vadr, quat
 
 
-def roll_pitch(quat: np.ndarray) -> np.ndarray:
-    """Roll and pitch (..., 2), rad, of unit quaternions (..., 4) in (w, x, y, z)."""
-    w, x, y, z = np.moveaxis(quat, -1, 0)
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    return np.stack([roll, pitch], axis=-1)
-
-
 class Simulator:
     """Replays recordings on many models with a thread pool of `threads` (kept open)."""
 
@@ -213,7 +206,9 @@ class Simulator:
         states = states[:, sample]
         angles, velocities, quat = state_columns(model, self.robot.joint_names)
         tilt = (
-            roll_pitch(states[..., quat]) if quat is not None else np.zeros((*states.shape[:2], 2))
+            roll_pitch_yaw(states[..., quat])[..., :2]
+            if quat is not None
+            else np.zeros((*states.shape[:2], 2))
         )
         out = np.concatenate([states[..., angles], states[..., velocities], tilt], axis=-1)
         return out.reshape(len(models), n, t, -1)
