@@ -26,7 +26,9 @@ class FallingConfig(BaseModel):
     updates_per_iteration: int = Field(200, ge=1, description="minibatch steps per iteration")
     minibatch: int = Field(32, ge=1, description="transitions per update")
     learning_rate: float = Field(1e-4, gt=0, description="Adam step of actors and critics")
-    gamma: float = Field(0.9, gt=0, le=1, description="discount per contact")
+    gamma: float = Field(
+        1.0, gt=0, le=1, description="discount per contact (1: the planner's undiscounted score)"
+    )
     tau: float = Field(0.005, gt=0, le=1, description="soft update of the target networks")
     temperature: float = Field(5.0, ge=0, description="initial Boltzmann temperature")
     temperature_iterations: int = Field(250, ge=1, description="iterations to reach 0")

@@ -181,7 +181,7 @@ def update(
     critic_opt: torch.optim.Optimizer,
     actor_opt: torch.optim.Optimizer,
     batch: Batch,
-    gamma: float = 0.9,
+    gamma: float = 1.0,
     tau: float = 0.005,
 ) -> dict[str, float]:
     """One critic step, one CACLA actor step and a soft target update."""
