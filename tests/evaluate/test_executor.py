@@ -24,10 +24,12 @@ def test_results_come_back_in_job_order_with_any_number_of_workers():
 def test_ctrl_c_ends_the_workers_at_once_and_prints_one_line(tmp_path, to_group):
     """SIGINT to the whole process group (a terminal's Ctrl-C) or to the command alone (a
     scheduler's): exit 130 within seconds, not after the workers' running jobs; one line
-    on stderr; no process of the group left behind."""
+    on stderr; no process of the group left behind. Each worker's job (one direction of
+    60 trials) runs about 40 s, so the bound tells an interrupted job from a finished
+    one with room for a slow machine."""
     command = [sys.executable, "-m", "fallsafe", "evaluate", "region", "--workers", "2"]
     run = subprocess.Popen(
-        [*command, "--trials", "3", "--out", str(tmp_path / "r")],
+        [*command, "--trials", "60", "--directions", "2", "--out", str(tmp_path / "r")],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
@@ -36,8 +38,8 @@ def test_ctrl_c_ends_the_workers_at_once_and_prints_one_line(tmp_path, to_group)
     time.sleep(6.0)  # the workers are running trials by now
     (os.killpg if to_group else os.kill)(run.pid, signal.SIGINT)
     start = time.perf_counter()
-    _, err = run.communicate(timeout=60)
-    assert time.perf_counter() - start < 3.0
+    _, err = run.communicate(timeout=120)
+    assert time.perf_counter() - start < 20.0
     assert run.returncode == 130, err
     assert len(err.strip().splitlines()) == 1 and "interrupted" in err, err
     for _ in range(50):
