@@ -34,6 +34,9 @@ def test_ctrl_c_ends_the_workers_at_once_and_prints_one_line(tmp_path, to_group)
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        # A shell's background jobs inherit SIGINT ignored, and Python then keeps it so:
+        # give the command a terminal's default, as a user's Ctrl-C meets it.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     time.sleep(6.0)  # the workers are running trials by now
     (os.killpg if to_group else os.kill)(run.pid, signal.SIGINT)
