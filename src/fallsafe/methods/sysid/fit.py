@@ -152,7 +152,7 @@ def fit(
     import cma
 
     space = SearchSpace.around(robot, config.params, config.range_factor)
-    nominal = {p.name: p.default for p in robot.space.parameters}
+    nominal = robot.space.defaults()
     fixed = {n: v for n, v in nominal.items() if n not in space.names}
     scale = state_scale(recording)
     state = _load(checkpoint, config) if resume and checkpoint is not None else None
@@ -256,7 +256,7 @@ def heldout_trajectory_errors(
 ) -> np.ndarray:
     """Each trajectory's error (K, N) on `recording` under each full parameter set
     (unnamed parameters nominal)."""
-    defaults = {p.name: p.default for p in robot.space.parameters}
+    defaults = robot.space.defaults()
     with Simulator(robot, threads) as simulator:
         simulated = simulator.simulate(recording, [defaults | dict(v) for v in values])
     return trajectory_errors(simulated, recording, scale)
