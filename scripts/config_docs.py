@@ -31,6 +31,8 @@ TASKS = re.compile(r"(<!-- tasks -->\n)(.*?)(<!-- end tasks -->)", re.S)
 
 def _type(annotation) -> str:
     origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if origin is typing.Annotated:
+        return _type(args[0])
     if origin is typing.Literal:
         return "one of " + ", ".join(repr(a) for a in args)
     if origin in (typing.Union, types.UnionType):

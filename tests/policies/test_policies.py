@@ -81,3 +81,24 @@ def test_a_run_folder_as_controller_brings_its_manifests_task(tmp_path):
     (folder / "manifest.json").write_text("{not json")
     with pytest.raises(ValueError, match="manifest.json' is corrupt"):
         RegionConfig(controller=str(folder))
+
+
+def test_metric_rows_are_dotted_leaves_with_long_lists_counted():
+    metrics = {
+        "area_N2": 12345.678,
+        "region": {"directions_deg": [0, 90], "max_force_N": [1.23456, 2.0]},
+        "curve": list(range(20)),
+        "name": "adaptive",
+        "passed": True,
+    }
+    rows = dict(policies.metric_rows(metrics))
+    assert rows == {
+        "area_N2": "12346",
+        "region.directions_deg": "[0, 90]",
+        "region.max_force_N": "[1.235, 2]",
+        "curve": "[20 values]",
+        "name": "adaptive",
+        "passed": "true",
+    }
+    kept = policies.metric_rows(metrics, skip=lambda key, value: key == "region")
+    assert [key for key, _ in kept] == ["area_N2", "curve", "name", "passed"]

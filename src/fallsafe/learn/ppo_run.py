@@ -16,6 +16,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 
 from fallsafe.learn.artifacts import save_model
+from fallsafe.learn.ppo import PPOSettings, new_ppo
 from fallsafe.learn.run import TrainingRun
 from fallsafe.learn.vec_env import BatchedVecEnv
 
@@ -146,24 +147,11 @@ class PPORun(TrainingRun):
             return model
         self.env = self.make_env(c.seed)
         self.on_new_model()
-        return PPO(
-            "MlpPolicy",
+        return new_ppo(
             self.env,
-            learning_rate=c.learning_rate,
-            n_steps=c.n_steps,
-            batch_size=c.minibatch,
-            n_epochs=c.epochs,
-            gamma=c.gamma,
-            gae_lambda=c.gae_lambda,
-            policy_kwargs={
-                "net_arch": list(c.net),
-                "log_std_init": c.init_log_std,
-                "activation_fn": torch.nn.Tanh,
-            },
-            tensorboard_log=self.tensorboard_log if self.tensorboard else None,
-            seed=c.seed,
-            device="cpu",
-            verbose=0,
+            PPOSettings.of(c),
+            c.seed,
+            self.tensorboard_log if self.tensorboard else None,
         )
 
     def run(self) -> dict[str, Any]:

@@ -10,6 +10,7 @@ arguments its manifest names.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from importlib.resources import files
 from pathlib import Path
 from typing import Any
@@ -107,6 +108,36 @@ def metric(metrics: dict[str, Any], dotted: str) -> Any:
             return None
         value = value[key]
     return value
+
+
+def metric_rows(
+    metrics: dict[str, Any], skip: Callable[[str, Any], bool] | None = None
+) -> list[tuple[str, str]]:
+    """(dotted key, text) for every leaf of `metrics`, as a table or the console shows
+    them: numbers to 4 figures, lists of more than 8 or nested entries as their count.
+    An entry for which `skip(key, value)` holds is left out with all below it."""
+    rows: list[tuple[str, str]] = []
+
+    def walk(value: Any, prefix: str) -> None:
+        if isinstance(value, dict):
+            for key, item in value.items():
+                if skip is None or not skip(key, item):
+                    walk(item, f"{prefix}{key}.")
+            return
+        rows.append((prefix.rstrip("."), _text(value)))
+
+    walk(metrics, "")
+    return rows
+
+
+def _text(value: Any) -> str:
+    if isinstance(value, list):
+        if len(value) > 8 or any(isinstance(v, list | dict) for v in value):
+            return f"[{len(value)} values]"
+        return "[" + ", ".join(_text(v) for v in value) + "]"
+    if isinstance(value, float):
+        return f"{value:.0f}" if abs(value) >= 1e4 else f"{value:.4g}"
+    return value if isinstance(value, str) else json.dumps(value)
 
 
 def summary(name: str) -> str:

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from fallsafe.errors import FallsafeError
-from fallsafe.policies import CARDS, folder_of
+from fallsafe.policies import CARDS, folder_of, metric_rows
 
 #: larger videos are linked by their path, not embedded
 MAX_EMBEDDED_VIDEO_BYTES = 20_000_000
@@ -112,25 +112,9 @@ def _is_region(value: Any) -> bool:
     return isinstance(value, dict) and {"directions_deg", "max_force_N"} <= set(value)
 
 
-def _short(value: Any) -> Any:
-    """A value as a table shows it: numbers to 4 figures, long or nested lists counted."""
-    if isinstance(value, list):
-        if len(value) > 8 or any(isinstance(v, list | dict) for v in value):
-            return f"[{len(value)} values]"
-        return "[" + ", ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in value) + "]"
-    return value
-
-
-def _flat(prefix: str, value: Any) -> list[tuple[str, Any]]:
-    """Nested mappings as dotted keys (regions and configs left out: drawn or shown apart)."""
-    if isinstance(value, dict):
-        return [
-            row
-            for k, v in value.items()
-            if k != "config" and not _is_region(v)
-            for row in _flat(f"{prefix}{k}.", v)
-        ]
-    return [(prefix.rstrip("."), _short(value))]
+def _drawn_apart(key: str, value: Any) -> bool:
+    """Regions and configs: drawn or shown apart from a metrics table."""
+    return key == "config" or _is_region(value)
 
 
 def _manifest_section(manifest: dict[str, Any], title: str, draw_regions: bool = True) -> str:
@@ -141,7 +125,8 @@ def _manifest_section(manifest: dict[str, Any], title: str, draw_regions: bool =
     parts = [f"<h2>{html.escape(title)}</h2>", _table(("field", "value"), rows)]
     metrics = manifest.get("metrics") or {}
     if metrics:
-        parts += ["<h3>Metrics</h3>", _table(("metric", "value"), _flat("", metrics))]
+        rows = metric_rows(metrics, _drawn_apart)
+        parts += ["<h3>Metrics</h3>", _table(("metric", "value"), rows)]
     regions = {k: v for k, v in metrics.items() if _is_region(v) and "area_N2" in v}
     if regions and draw_regions:
         parts.append(_regions_section(regions, f"{title}: {', '.join(regions)}", level=3))

@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from fallsafe.bodies import exo
 from fallsafe.cores import MAX_WORKERS
+from fallsafe.learn.ppo import LayerWidths, ppo_field
 
 #: consecutive fall predictions (one per 20 ms control step) before the predictor fires
 DEFAULT_CONFIRM = 5
@@ -22,15 +23,15 @@ class WalkingConfig(BaseModel):
 
     total_steps: int = Field(30_000_000, ge=1, description="environment steps (50 Hz)")
     n_envs: int = Field(16, ge=1, le=256, description="env copies stepped in one process")
-    n_steps: int = Field(512, ge=8, description="steps per env per iteration")
-    minibatch: int = Field(2048, ge=8, description="PPO minibatch size")
-    epochs: int = Field(5, ge=1, description="PPO epochs per iteration")
-    # lr, gamma and the initial std as run C measured best of three (README).
-    learning_rate: float = Field(3e-4, gt=0, description="PPO learning rate")
-    gamma: float = Field(0.98, gt=0, le=1, description="discount")
-    gae_lambda: float = Field(0.95, gt=0, le=1, description="GAE lambda")
-    init_log_std: float = Field(-1.6, description="initial log std of the actions")
-    net: list[int] = Field(default_factory=lambda: [128, 128], description="hidden layer widths")
+    n_steps: int = ppo_field("n_steps", 512)
+    minibatch: int = ppo_field("minibatch", 2048)
+    epochs: int = ppo_field("epochs", 5)
+    # lr, gamma and the initial std: the best of three runs (commit f86d485)
+    learning_rate: float = ppo_field("learning_rate", 3e-4)
+    gamma: float = ppo_field("gamma", 0.98)
+    gae_lambda: float = ppo_field("gae_lambda", 0.95)
+    init_log_std: float = ppo_field("init_log_std", -1.6)
+    net: LayerWidths = ppo_field("net", [128, 128])
     action_scale: float = Field(0.5, gt=0, description="rad per unit of action")
     episode_seconds: float = Field(10.0, gt=1, description="episode length, s")
     push_max: float = Field(800.0, ge=0, description="largest training push, N (50 ms)")
@@ -137,16 +138,14 @@ class RecoveryConfig(BaseModel):
     )
     total_steps: int = Field(1_000_000, ge=1, description="environment steps (50 Hz)")
     n_envs: int = Field(8, ge=1, le=256, description="env copies stepped in one process")
-    n_steps: int = Field(256, ge=8, description="steps per env per iteration")
-    minibatch: int = Field(512, ge=8, description="PPO minibatch size")
-    epochs: int = Field(5, ge=1, le=100, description="PPO epochs per iteration")
-    learning_rate: float = Field(3e-4, gt=0, le=1, description="PPO learning rate")
-    gamma: float = Field(0.99, gt=0, le=1, description="0.99: a 2 s horizon spans a fall")
-    gae_lambda: float = Field(0.95, gt=0, le=1, description="GAE lambda")
-    init_log_std: float = Field(-1.0, ge=-10, le=2, description="initial log std of actions")
-    net: list[int] = Field(
-        default_factory=lambda: [64, 64], description="hidden layer widths (thesis 64 x 64)"
-    )
+    n_steps: int = ppo_field("n_steps", 256)
+    minibatch: int = ppo_field("minibatch", 512)
+    epochs: int = ppo_field("epochs", 5)
+    learning_rate: float = ppo_field("learning_rate", 3e-4)
+    gamma: float = ppo_field("gamma", 0.99, "discount (0.99: a 2 s horizon spans a fall)")
+    gae_lambda: float = ppo_field("gae_lambda", 0.95)
+    init_log_std: float = ppo_field("init_log_std", -1.0)
+    net: LayerWidths = ppo_field("net", [64, 64], "hidden layer widths (thesis 64 x 64)")
     threads: int | None = Field(1, ge=1, le=256, description="physics threads")
     seed: int = Field(0, ge=0, lt=2**31, description="seed")
     checkpoint_every: int = Field(10, ge=1, description="iterations between checkpoints")
@@ -157,8 +156,6 @@ class RecoveryConfig(BaseModel):
             raise ValueError("switch 'predictor' needs predictor: a fall predictor folder")
         if self.push_min > self.push_max:
             raise ValueError(f"push_min {self.push_min} N is above push_max {self.push_max} N")
-        if any(width < 1 for width in self.net):
-            raise ValueError(f"net {self.net}: expected layer widths >= 1")
         return self
 
     def design(self) -> dict[str, Any]:

@@ -7,6 +7,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from fallsafe.learn.ppo import LayerWidths, ppo_field
+
 # The two problems (thesis 3.2): what each sets unless the config says otherwise.
 PROBLEM_DEFAULTS: dict[str, dict[str, Any]] = {
     "postural": {
@@ -69,11 +71,11 @@ class BalanceConfig(BaseModel):
     batch: int = Field(
         4096, ge=64, le=1_000_000, description="samples per iteration (thesis: 50000)"
     )
-    minibatch: int = Field(256, ge=8, description="PPO minibatch size")
+    minibatch: int = ppo_field("minibatch", 256)
     n_envs: int = Field(16, ge=1, le=256, description="env copies stepped in one process")
-    net: list[int] = Field(default_factory=lambda: [32, 32], description="hidden layer widths")
+    net: LayerWidths = ppo_field("net", [32, 32])
     init_std: float = Field(0.3, gt=0, description="initial action std (thesis: 0.3)")
-    learning_rate: float = Field(3e-4, gt=0, description="PPO learning rate")
+    learning_rate: float = ppo_field("learning_rate", 3e-4)
     target_kl: float = Field(0.01, gt=0, description="TRPO step size (thesis: 0.01)")
     seed: int = Field(0, ge=0, lt=2**32, description="seed")
     pushes: PushRange = Field(

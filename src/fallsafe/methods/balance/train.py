@@ -29,6 +29,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from fallsafe.evaluate import RegionConfig, evaluate_region
 from fallsafe.files import write_json
 from fallsafe.learn.artifacts import save_model
+from fallsafe.learn.ppo import PPOSettings, new_ppo
 from fallsafe.learn.push_sampling import AdaptivePushSampler, UniformPushSampler
 from fallsafe.learn.run import TrainingRun
 from fallsafe.learn.vec_env import BatchedVecEnv
@@ -115,20 +116,13 @@ def make_algorithm(config: BalanceConfig, env, tensorboard_log: str | None = Non
             device="cpu",
             verbose=0,
         )
-    from stable_baselines3 import PPO
-
-    return PPO(
-        "MlpPolicy",
-        env,
+    settings = PPOSettings.of(
+        config,
         n_steps=n_steps,
-        batch_size=min(config.batch, config.minibatch),
-        learning_rate=config.learning_rate,
-        policy_kwargs=policy_kwargs,
-        tensorboard_log=tensorboard_log,
-        seed=config.seed,
-        device="cpu",
-        verbose=0,
+        minibatch=min(config.batch, config.minibatch),
+        init_log_std=math.log(config.init_std),
     )
+    return new_ppo(env, settings, config.seed, tensorboard_log)
 
 
 def algorithm_class(config: BalanceConfig):

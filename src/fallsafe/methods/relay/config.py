@@ -9,6 +9,7 @@ import gymnasium as gym
 from gymnasium.envs.registration import load_env_creator
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from fallsafe.learn.ppo import LayerWidths, ppo_field
 from fallsafe.tasks import CARTPOLE_SWINGUP
 
 
@@ -84,12 +85,12 @@ class RelayConfig(BaseModel):
         3.0, gt=0, description="a good zone's reach from its node's start, in its spreads"
     )
     n_envs: int = Field(8, ge=1, le=256, description="env copies stepped in one process")
-    n_steps: int = Field(256, ge=8, description="PPO steps per copy per iteration")
-    minibatch: int = Field(256, ge=8, description="PPO minibatch size")
-    epochs: int = Field(10, ge=1, description="PPO epochs per iteration")
-    learning_rate: float = Field(3e-4, gt=0, description="PPO learning rate")
-    gamma: float = Field(0.99, gt=0, le=1, description="discount")
-    net: list[int] = Field(default_factory=lambda: [64, 64], description="hidden layer widths")
+    n_steps: int = ppo_field("n_steps", 256)
+    minibatch: int = ppo_field("minibatch", 256)
+    epochs: int = ppo_field("epochs", 10)
+    learning_rate: float = ppo_field("learning_rate", 3e-4)
+    gamma: float = ppo_field("gamma", 0.99)
+    net: LayerWidths = ppo_field("net", [64, 64])
     threshold_states: int = Field(100, ge=10, description="rollouts of ComputeThreshold")
     threshold_rule: Literal["accuracy", "gini"] = Field(
         "accuracy", description="depth-1 tree grown for accuracy, or scikit-learn's Gini tree"

@@ -12,6 +12,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from fallsafe.errors import FallsafeError
+from fallsafe.learn.ppo import PPOSettings, new_ppo
 from fallsafe.learn.vec_env import BatchedVecEnv
 from fallsafe.methods.relay.checkpoint import NodeInTraining, return_statistics
 from fallsafe.methods.relay.graph import RelayNode, run_episodes
@@ -70,20 +71,8 @@ class NodeTraining:
 
     def new_model(self, env, net: list[int] | None = None) -> PPO:
         c = self.config
-        return PPO(
-            "MlpPolicy",
-            env,
-            learning_rate=c.learning_rate,
-            n_steps=c.n_steps,
-            batch_size=c.minibatch,
-            n_epochs=c.epochs,
-            gamma=c.gamma,
-            policy_kwargs={"net_arch": list(net or c.net)},
-            tensorboard_log=self.tensorboard_log,
-            seed=c.seed,
-            device="cpu",
-            verbose=0,
-        )
+        settings = PPOSettings.of(c, net=net or c.net)
+        return new_ppo(env, settings, c.seed, self.tensorboard_log)
 
     def train_node(
         self,

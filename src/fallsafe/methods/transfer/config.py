@@ -6,6 +6,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from fallsafe.learn.ppo import LayerWidths, ppo_field
 from fallsafe.tasks import (
     CARTPOLE,
     HOPPER,
@@ -70,10 +71,10 @@ class TransferConfig(BaseModel):
     n_train_envs: int = Field(20, ge=1, description="training environments of D")
     n_validation_envs: int = Field(10, ge=1, description="validation environments of D")
     n_envs: int = Field(8, ge=1, description="copies stepped together")
-    n_steps: int = Field(256, ge=8, description="PPO steps per copy per iteration")
-    minibatch: int = Field(256, ge=8, description="PPO minibatch size")
-    learning_rate: float = Field(3e-4, gt=0, description="PPO learning rate")
-    net: list[int] | None = Field(None, description="policy MLP [per-task default]")
+    n_steps: int = ppo_field("n_steps", 256)
+    minibatch: int = ppo_field("minibatch", 256)
+    learning_rate: float = ppo_field("learning_rate", 3e-4)
+    net: LayerWidths | None = Field(None, description="policy MLP [per-task default]")
     # EAP only
     pretrain_fraction: float = Field(0.2, ge=0, lt=1, description="of the budget, nominal env")
     rounds: int = Field(4, ge=1, description="error-function fits after pre-training")

@@ -32,6 +32,7 @@ from fallsafe.errors import FallsafeError
 from fallsafe.learn.artifacts import (
     save_model,
 )
+from fallsafe.learn.ppo import PPOSettings, new_ppo
 from fallsafe.learn.run import TrainingRun
 from fallsafe.methods.transfer.config import MAX_RETURN, TransferConfig
 from fallsafe.methods.transfer.envs import (
@@ -127,13 +128,7 @@ class TransferTraining(TrainingRun):
 
     def new_model(self, venv) -> PPO:
         c = self.config
-        return PPO(
-            "MlpPolicy", venv, learning_rate=c.learning_rate, n_steps=c.n_steps,
-            batch_size=c.minibatch, seed=c.seed, device="cpu", verbose=0,
-            policy_kwargs={"net_arch": {"pi": c.net, "vf": c.net},
-                           "activation_fn": torch.nn.Tanh},
-            tensorboard_log=self.tensorboard_log,
-        )  # fmt: skip
+        return new_ppo(venv, PPOSettings.of(c), c.seed, self.tensorboard_log)
 
     def controller(self) -> TransferPolicy:
         eap = self.config.method == "eap"
