@@ -139,3 +139,21 @@ def test_a_diverging_trial_fails_quickly_and_is_counted():
 def test_non_finite_or_senseless_settings_are_refused(field):
     with pytest.raises(ValueError, match=next(iter(field))):
         RegionConfig(**field)
+
+
+def test_every_trial_is_a_job_and_the_directions_search_in_rounds(monkeypatch):
+    from fallsafe.evaluate import region
+
+    batches = []
+    real = region.run_jobs
+
+    def counting(fn, jobs, workers, ray):
+        batches.append(len(jobs))
+        return real(fn, jobs, workers, ray)
+
+    monkeypatch.setattr(region, "run_jobs", counting)
+    result = evaluate_region(RegionConfig(**{**QUICK, "directions": 2, "trials": 3}, workers=1))
+    # round one: the strongest push in both directions, every trial a job of its own
+    assert batches[0] == 2 * 3
+    assert sum(batches) == 3 * sum(len(e) for e in result.evaluated)
+    assert len(batches) == max(len(e) for e in result.evaluated)

@@ -4,13 +4,16 @@ Bisection assumes monotonicity: what survives a push survives a weaker one in th
 direction. Grid mode measures the success rate over (direction, magnitude) and reports
 the directions where that assumption fails (a stronger push survived where a weaker one
 did not). Each trial's initial noise is seeded by (seed, direction, trial), so the same
-seed gives the same region with any number of workers or on Ray.
+seed gives the same region with any number of workers or on Ray. A trial is the unit of
+work: the directions' bisections advance in rounds, and each round's trials, like a
+grid's, spread over every worker there is.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+import uuid
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -116,91 +119,92 @@ def run_trial(env: PushableEnv, controller, push: Push, horizon: float, seed: in
     return env.recovered()
 
 
+class Bisection:
+    """The largest magnitude in [low, high] that survives, to `tolerance`, assuming
+    monotonicity, asked one magnitude at a time: `next()` is the magnitude to try (None
+    once done), `record(survived)` its outcome. `result` is then the threshold (0 if even
+    `low` fails; `high` if `high` survives) and `seen` the (magnitude, survived) pairs."""
+
+    def __init__(self, low: float, high: float, tolerance: float):
+        self.low, self.high, self.tolerance = low, high, tolerance
+        self.result: float | None = None
+        self.seen: list[tuple[float, bool]] = []
+        self._stage = "high"  # the strongest push first, then the weakest, then halving
+        self._next = high
+
+    def next(self) -> float | None:
+        return None if self.result is not None else self._next
+
+    def record(self, survived: bool) -> None:
+        x = self._next
+        self.seen.append((x, survived))
+        if self._stage == "high":
+            if survived:
+                self.result = self.high
+            else:
+                self._stage, self._next = "low", self.low
+            return
+        if self._stage == "low":
+            if not survived:
+                self.result = 0.0
+                return
+            self._stage = "halving"
+        elif survived:
+            self.low = x
+        else:
+            self.high = x
+        if self.high - self.low > self.tolerance:
+            self._next = (self.low + self.high) / 2
+        else:
+            self.result = self.low
+
+
 def bisect_threshold(
     survives: Callable[[float], bool], low: float, high: float, tolerance: float
 ) -> tuple[float, list[tuple[float, bool]]]:
-    """The largest magnitude in [low, high] that survives, to `tolerance`, assuming
-    monotonicity. Returns it (0 if even `low` fails; `high` if `high` survives) and the
-    evaluations made."""
-    seen: list[tuple[float, bool]] = []
-
-    def check(x: float) -> bool:
-        ok = survives(x)
-        seen.append((x, ok))
-        return ok
-
-    if check(high):
-        return high, seen
-    if not check(low):
-        return 0.0, seen
-    while high - low > tolerance:
-        mid = (low + high) / 2
-        if check(mid):
-            low = mid
-        else:
-            high = mid
-    return low, seen
+    """`Bisection` run to the end with `survives`: the threshold and the evaluations."""
+    search = Bisection(low, high, tolerance)
+    while (x := search.next()) is not None:
+        search.record(survives(x))
+    return search.result, search.seen
 
 
-@dataclass
-class _Direction:
-    index: int
-    angle_deg: float
+@dataclass(frozen=True)
+class _Trial:
+    """One push trial, the unit of work a worker runs."""
+
+    evaluation: str  # which evaluate_region call: the worker's cache key for its agent
     config: dict[str, Any]
-    diverged: int = 0
+    direction_index: int
+    angle_deg: float
+    magnitude: float
+    trial: int
 
 
-def _point(env, controller, c: RegionConfig, job: _Direction, magnitude: float) -> float:
-    """Success rate of `trials` pushes of `magnitude` in the job's direction; trials whose
-    simulation diverged count as failures and are added to `job.diverged`."""
+#: a worker's agent and controller for its current evaluation: built once, not per trial
+_AGENT: tuple[str, RegionConfig, PushableEnv, Any] | None = None
+
+
+def _agent_for(job: _Trial) -> tuple[RegionConfig, PushableEnv, Any]:
+    global _AGENT
+    if _AGENT is None or _AGENT[0] != job.evaluation:
+        _AGENT = None  # free the last evaluation's agent before building this one
+        c = RegionConfig(**job.config)
+        env = make_agent(c)
+        _AGENT = (job.evaluation, c, env, make_controller(c.controller, env, c.seed))
+    return _AGENT[1:]
+
+
+def _push_trial(job: _Trial) -> tuple[bool, bool]:
+    """(survived, the simulation diverged) for one trial."""
+    c, env, controller = _agent_for(job)
     onset = push_onset(env, c)
-    push = Push(
-        env.push_body if c.push_body is None else c.push_body,
-        np.radians(job.angle_deg),
-        magnitude,
-        c.duration,
-        onset,
-    )
+    body = env.push_body if c.push_body is None else c.push_body
+    push = Push(body, np.radians(job.angle_deg), job.magnitude, c.duration, onset)
     horizon = onset + c.duration + c.stay_up
-    wins = 0
-    for t in range(c.trials):
-        wins += run_trial(env, controller, push, horizon, trial_seed(c.seed, job.index, t))
-        job.diverged += env.is_diverged
-    return wins / c.trials
-
-
-def _worker_setup(job: _Direction) -> tuple[RegionConfig, PushableEnv, Any]:
-    """In a worker: the config, the agent and its controller, built from the job."""
-    c = RegionConfig(**job.config)
-    env = make_agent(c)
-    return c, env, make_controller(c.controller, env, c.seed)
-
-
-def _bisect_direction(job: _Direction) -> dict[str, Any]:
-    c, env, controller = _worker_setup(job)
-    rates: dict[float, float] = {}
-
-    def survives(magnitude: float) -> bool:
-        rates[magnitude] = _point(env, controller, c, job, magnitude)
-        return rates[magnitude] >= c.success_rate
-
-    best, _ = bisect_threshold(survives, c.magnitude_min, c.magnitude_max, c.tolerance)
-    return {
-        "max_force": best,
-        "evaluated": sorted(rates.items()),
-        "mass": env.total_mass,
-        "diverged": job.diverged,
-    }
-
-
-def _grid_direction(job: _Direction) -> dict[str, Any]:
-    c, env, controller = _worker_setup(job)
-    magnitudes = np.linspace(c.magnitude_min, c.magnitude_max, c.grid_points)
-    return {
-        "rates": [_point(env, controller, c, job, float(m)) for m in magnitudes],
-        "mass": env.total_mass,
-        "diverged": job.diverged,
-    }
+    seed = trial_seed(c.seed, job.direction_index, job.trial)
+    survived = run_trial(env, controller, push, horizon, seed)
+    return survived, bool(env.is_diverged)
 
 
 @dataclass
@@ -296,43 +300,79 @@ def evaluate_region(
         config.duration,
         push_onset(probe, config),
     ).body_id(probe.model)
-    jobs = [_Direction(i, a, config.model_dump()) for i, a in enumerate(angles)]
-    total = len(jobs) * (2 if config.mode == "both" else 1)
+    evaluation = uuid.uuid4().hex
+    settings = config.model_dump()
+
+    def measure(points: list[tuple[int, float]]) -> Iterator[tuple[float, int]]:
+        """(success rate, diverged trials) at each (direction index, magnitude), in order;
+        every trial of every point is one job, so they spread over all the workers."""
+        jobs = [
+            _Trial(evaluation, settings, d, angles[d], m, t)
+            for d, m in points
+            for t in range(config.trials)
+        ]
+        outcomes = run_jobs(_push_trial, jobs, config.workers, config.ray)
+        for _ in points:
+            trials = [next(outcomes) for _ in range(config.trials)]
+            yield (
+                sum(survived for survived, _ in trials) / config.trials,
+                sum(diverged for _, diverged in trials),
+            )
+
+    n = len(angles)
+    total = n * (2 if config.mode == "both" else 1)
     done = 0
     result = RegionResult(config, angles, [], [], 0.0, probe.total_mass)
-    if config.mode in ("bisect", "both"):
-        for r in run_jobs(_bisect_direction, jobs, config.workers, config.ray):
-            result.max_force_N.append(r["max_force"])
-            result.saturated.append(r["max_force"] >= config.magnitude_max)
-            result.evaluated.append(r["evaluated"])
-            result.diverged_trials.append(r["diverged"])
-            done += 1
-            if progress:
-                progress(done, total)
-    if config.mode in ("grid", "both"):
-        mags = np.linspace(config.magnitude_min, config.magnitude_max, config.grid_points)
-        result.grid_magnitudes_N = mags.tolist()
-        result.grid_success = []
-        for r in run_jobs(_grid_direction, jobs, config.workers, config.ray):
-            result.grid_success.append(r["rates"])
+    diverged = [0] * n
+    try:
+        if config.mode in ("bisect", "both"):
+            # The directions' searches advance together: each round's trials, of every
+            # direction still searching, run as one batch.
+            searches = [
+                Bisection(config.magnitude_min, config.magnitude_max, config.tolerance)
+                for _ in angles
+            ]
+            rates: list[dict[float, float]] = [{} for _ in angles]
+            while points := [(i, s.next()) for i, s in enumerate(searches) if s.next() is not None]:
+                for (i, magnitude), (rate, lost) in zip(points, measure(points), strict=True):
+                    rates[i][magnitude] = rate
+                    diverged[i] += lost
+                    searches[i].record(rate >= config.success_rate)
+                    if searches[i].result is not None:
+                        done += 1
+                        if progress:
+                            progress(done, total)
+            for search, tried in zip(searches, rates, strict=True):
+                result.max_force_N.append(search.result)
+                result.saturated.append(search.result >= config.magnitude_max)
+                result.evaluated.append(sorted(tried.items()))
+        if config.mode in ("grid", "both"):
+            mags = np.linspace(config.magnitude_min, config.magnitude_max, config.grid_points)
+            result.grid_magnitudes_N = mags.tolist()
+            result.grid_success = [[] for _ in angles]
+            points = [(i, float(m)) for i in range(n) for m in mags]
+            for (i, _), (rate, lost) in zip(points, measure(points), strict=True):
+                result.grid_success[i].append(rate)
+                diverged[i] += lost
+                if len(result.grid_success[i]) == len(mags):
+                    done += 1
+                    if progress:
+                        progress(done, total)
+            for angle, rates_at in zip(angles, result.grid_success, strict=True):
+                ok = np.asarray(rates_at) >= config.success_rate
+                # A failure followed by a success at a larger magnitude breaks monotonicity.
+                if np.any(~ok[:-1] & np.flip(np.maximum.accumulate(np.flip(ok)))[1:]):
+                    result.monotonicity_violations_deg.append(angle)
             if config.mode == "grid":
-                result.diverged_trials.append(r["diverged"])
-            else:
-                result.diverged_trials[len(result.grid_success) - 1] += r["diverged"]
-            done += 1
-            if progress:
-                progress(done, total)
-        for angle, rates in zip(angles, result.grid_success, strict=True):
-            ok = np.asarray(rates) >= config.success_rate
-            # A failure followed by a success at a larger magnitude breaks monotonicity.
-            if np.any(~ok[:-1] & np.flip(np.maximum.accumulate(np.flip(ok)))[1:]):
-                result.monotonicity_violations_deg.append(angle)
-        if config.mode == "grid":
-            for rates in result.grid_success:
-                ok = np.asarray(rates) >= config.success_rate
-                first_fail = int(np.argmin(ok)) if not ok.all() else len(ok)
-                result.max_force_N.append(float(mags[first_fail - 1]) if first_fail else 0.0)
-                result.saturated.append(bool(ok.all()))
+                for rates_at in result.grid_success:
+                    ok = np.asarray(rates_at) >= config.success_rate
+                    first_fail = int(np.argmin(ok)) if not ok.all() else len(ok)
+                    result.max_force_N.append(float(mags[first_fail - 1]) if first_fail else 0.0)
+                    result.saturated.append(bool(ok.all()))
+    finally:
+        global _AGENT
+        _AGENT = None  # this process's agent, if the trials ran here
+    result.diverged_trials = diverged
     result.max_impulse_Ns = [f * config.duration for f in result.max_force_N]
     result.area_N2 = polygon_area(angles, result.max_force_N, config.closed())
     result.wall_time_s = time.perf_counter() - start
