@@ -1,7 +1,8 @@
 """Zero-shot transfer (thesis chapter 5): EAP against DR and UP on unseen dynamics.
 
-Trains each method with `fallsafe train transfer` for `--seeds` seeds (two at a time, one
-per core), then writes benchmarks/results/transfer_TASK.json and transfer_TASK.png: the
+Trains each method for `--seeds` seeds as one `fallsafe.sweep` (two runs at a time, one
+per core; each run's folder under --root/TASK-STEPSk/), then writes
+benchmarks/results/transfer_TASK.json and transfer_TASK.png: the
 learning curves (EAP's error-function samples counted in its budget) and the zero-shot
 normalised return (return / the task's maximum; for the walkers, the best return any run
 reached on the testing environments) on the same unseen testing environments, mean and
@@ -21,38 +22,34 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
-import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 from _common import RESULTS, write
 
 from fallsafe.methods.transfer.config import BUDGET, MAX_RETURN
+from fallsafe.sweep import SweepConfig, run_sweep
+
+METHODS = ("eap", "dr", "up")
 
 
-def train(
-    task: str, method: str, seed: int, steps: int, root: Path, extra: list[str], label: str
-) -> dict:
-    # the budget is in the name: a run at another budget is another run
-    out = root / (f"{task}-{steps // 1000}k-{method}-s{seed}" + (f"-{label}" if label else ""))
-    if not (out / "manifest.json").is_file():
-        _run(task, method, seed, steps, out, extra)
-    manifest = json.loads((out / "manifest.json").read_text())
-    manifest["curve"] = json.loads((out / "curve.json").read_text())
-    return manifest
-
-
-def _run(task: str, method: str, seed: int, steps: int, out: Path, extra: list[str]) -> None:
-    cmd = [sys.executable, "-m", "fallsafe", "train", "transfer", "--task", task,
-           "--method", method, "--seed", str(seed), "--steps", str(steps), "--out", str(out),
-           *extra]  # fmt: skip
-    if (out / "checkpoint").exists():
-        cmd.append("--resume")
-    with open(out.with_suffix(".log"), "w") as f:
-        subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, check=True)
+def sweep_runs(task: str, seeds: int, ablations: list[str], ablation_seeds: int) -> list[tuple]:
+    """(label, the run's own settings) of each training: the three methods on every seed,
+    then each ablation's EAP runs on the first `ablation_seeds` seeds."""
+    runs = [("", {"method": m, "seed": s}) for m in METHODS for s in range(seeds)]
+    extra: list[tuple[str, dict]] = []
+    if "horizon" in ablations:
+        extra += [(f"horizon{t}", {"horizon": t}) for t in (1, 3, 8)]
+    if "error" in ablations:
+        extra += [("errorfull", {"error": "full"})]
+    if "reference" in ablations:  # three references drawn from the training ranges
+        extra += [(f"reference{k}", {"reference": k}) for k in range(3)]
+    if "split" in ablations:  # three random observable / hidden splits, same sizes
+        extra += [(f"split{k}", {"observable": names}) for k, names in enumerate(_splits(task, 3))]
+    for label, settings in extra:
+        runs += [(label, {"method": "eap", "seed": s, **settings}) for s in range(ablation_seeds)]
+    return runs
 
 
 def main() -> None:
@@ -80,26 +77,30 @@ def main() -> None:
     args.root.mkdir(parents=True, exist_ok=True)
     if args.ablation_seeds is not None and not 1 <= args.ablation_seeds <= args.seeds:
         parser.error(f"--ablation-seeds must be between 1 and --seeds ({args.seeds})")
-    jobs = [(m, s, [], "") for m in ("eap", "dr", "up") for s in range(args.seeds)]
     seeds = range(args.ablation_seeds or args.seeds)
-    if "horizon" in args.ablation:
-        jobs += [("eap", s, ["--horizon", str(t)], f"horizon{t}") for t in (1, 3, 8) for s in seeds]
-    if "error" in args.ablation:
-        jobs += [("eap", s, ["--error", "full"], "errorfull") for s in seeds]
-    if "reference" in args.ablation:  # three references drawn from the training ranges
-        jobs += [("eap", s, ["--reference", str(k)], f"reference{k}") for k in range(3)
-                 for s in seeds]  # fmt: skip
-    if "split" in args.ablation:  # three random observable / hidden splits, same sizes
-        for k, names in enumerate(_splits(args.task, 3)):
-            jobs += [("eap", s, ["--observable", ",".join(names)], f"split{k}") for s in seeds]
+    labelled = sweep_runs(args.task, args.seeds, args.ablation, len(seeds))
+    sweep = SweepConfig(
+        method="transfer",
+        settings={"task": args.task, "total_steps": steps},
+        runs=[own for _, own in labelled],
+        metrics=["test_mean_return"],
+    )
     start = time.perf_counter()
-    with ThreadPoolExecutor(args.jobs) as pool:  # default two at a time: one per core
-        manifests = list(
-            pool.map(lambda j: train(args.task, j[0], j[1], steps, args.root, j[2], j[3]), jobs)
-        )
+    # the budget is in the folder's name: a run at another budget is another run
+    table_of_runs = run_sweep(sweep, args.root / f"{args.task}-{steps // 1000}k", args.jobs)
+    folders = {}
+    manifests = []
+    for (label, own), row in zip(labelled, table_of_runs["runs"], strict=True):
+        if row["status"].startswith("failed"):
+            raise SystemExit(f"run {row['run']} {row['status']} (see {row['folder']}/train.log)")
+        manifest = json.loads((Path(row["folder"]) / "manifest.json").read_text())
+        manifest["curve"] = json.loads((Path(row["folder"]) / "curve.json").read_text())
+        manifests.append(manifest)
+        if not label:
+            folders.setdefault(own["method"], []).append(row["folder"])
     runs: dict[str, list[dict]] = {}
-    for (method, _, _, label), m in zip(jobs, manifests, strict=True):
-        runs.setdefault(method + (f" {label}" if label else ""), []).append(m)
+    for (label, own), m in zip(labelled, manifests, strict=True):
+        runs.setdefault(own["method"] + (f" {label}" if label else ""), []).append(m)
     best = max(max(m["metrics"]["test_returns"]) for ms in runs.values() for m in ms)
     maximum = MAX_RETURN[args.task] or best
     table = {}
@@ -133,15 +134,10 @@ def main() -> None:
         "testing_environments": manifests[0]["environments"]["testing"],
     }
     if args.sensitivity:
-        prefix = args.root / f"{args.task}-{steps // 1000}k"
-        result["sensitivity"] = _sensitivity(args.task, prefix, args.seeds)
+        result["sensitivity"] = _sensitivity(args.task, folders)
         _plot_sensitivity(result["sensitivity"], RESULTS / f"transfer_{args.task}_sensitivity.png")
     path = write(f"transfer_{args.task}.json", result)
     if args.real is not None:
-        prefix = args.root / f"{args.task}-{steps // 1000}k"
-        folders = {
-            m: [f"{prefix}-{m}-s{s}" for s in range(args.seeds)] for m in ("eap", "dr", "up")
-        }
         real = real_robot(folders, args.real)
         real["budget"] = result["budget"]
         print(f"real robot -> {write(f'transfer_{args.task}_real.json', real)}")
@@ -211,7 +207,7 @@ def real_robot(folders: dict[str, list[str]], sysid_json: Path, episodes: int = 
     return out
 
 
-def _sensitivity(task: str, prefix: Path, seeds: int) -> dict:
+def _sensitivity(task: str, folders: dict[str, list[str]]) -> dict:
     """Each method's return as each parameter sweeps its training and testing ranges, for
     every seed's policy: {"parameters": {name: unit, train and test ranges}, method:
     {name: {"values", "mean_return" (over seeds), "min_return", "max_return", "per_seed"}}}."""
@@ -221,10 +217,10 @@ def _sensitivity(task: str, prefix: Path, seeds: int) -> dict:
     from fallsafe.methods.transfer.sensitivity import sensitivity
 
     out: dict = {}
-    for method in ("eap", "dr", "up"):
+    for method in METHODS:
         per_seed = []
-        for seed in range(seeds):
-            policy, manifest = TransferPolicy.load(f"{prefix}-{method}-s{seed}")
+        for folder in folders[method]:
+            policy, manifest = TransferPolicy.load(folder)
             space = gym.make(manifest["task"]).unwrapped.parameter_space()
             per_seed.append(sensitivity(manifest["task"], manifest["observed"], policy.act, space))
         out[method] = {
@@ -245,7 +241,7 @@ def _sensitivity(task: str, prefix: Path, seeds: int) -> dict:
         }
         for name in space.names
     }
-    out["seeds"] = seeds
+    out["seeds"] = len(folders[METHODS[0]])
     return out
 
 

@@ -12,6 +12,7 @@ from fallsafe.cli.policies import policies_app
 from fallsafe.cli.record import record_command
 from fallsafe.cli.region import demo_app
 from fallsafe.cli.report import report_command
+from fallsafe.cli.sweep import sweep_command
 from fallsafe.cli.sysid import fit_command, trajectories_command
 from fallsafe.cli.train import train_app
 from fallsafe.errors import FallsafeError
@@ -30,6 +31,7 @@ app.command("record")(record_command)
 app.command("report")(report_command)
 app.command("trajectories")(trajectories_command)
 app.command("fit")(fit_command)
+app.command("sweep")(sweep_command)
 
 app.add_typer(train_app, name="train")
 

@@ -19,6 +19,7 @@ from pydantic_core import PydanticUndefined
 from fallsafe.errors import FallsafeError
 from fallsafe.evaluate.config import validation_message
 from fallsafe.learn.artifacts import check_out_folder
+from fallsafe.methods import TRAINERS
 
 train_app = typer.Typer(
     help="Train a method's policy. Example: fallsafe train balance --method adaptive",
@@ -133,7 +134,7 @@ def train_command(
 
 @train_command(
     "balance",
-    "fallsafe.methods.balance.config:BalanceConfig",
+    TRAINERS["balance"][0],
     {
         "problem": "problem",
         "method": "method",
@@ -175,7 +176,7 @@ def balance(make_config, out: Path | None, resume: bool, thesis_budget: bool) ->
 
 @train_command(
     "falling",
-    "fallsafe.methods.falling.config:FallingConfig",
+    TRAINERS["falling"][0],
     {"iterations": "iterations", "seed": "seed"},
     out_help="run folder [runs/falling/mixture-sSEED]",
 )
@@ -204,7 +205,7 @@ def falling(make_config, out: Path | None, resume: bool) -> None:
 
 @train_command(
     "transfer",
-    "fallsafe.methods.transfer.config:TransferConfig",
+    TRAINERS["transfer"][0],
     {
         "task": "task",
         "method": "method",
@@ -249,7 +250,7 @@ def transfer(make_config, out: Path | None, resume: bool, observable: str | None
 
 @train_command(
     "human-walk",
-    "fallsafe.methods.assist.config:WalkingConfig",
+    TRAINERS["human-walk"][0],
     {"steps": "total_steps", "envs": "n_envs", "seed": "seed"},
     out_help="run folder [runs/human-walk/sSEED]",
 )
@@ -317,7 +318,7 @@ def fall_predictor(make_config, out: Path | None) -> None:
 
 @train_command(
     "recovery",
-    "fallsafe.methods.assist.config:RecoveryConfig",
+    TRAINERS["recovery"][0],
     {
         "device": "actuation",
         "sensors": "sensors",
@@ -360,7 +361,7 @@ def recovery(make_config, out: Path | None, resume: bool, predictor: str | None)
 
 @train_command(
     "relay",
-    "fallsafe.methods.relay.config:RelayConfig",
+    TRAINERS["relay"][0],
     {
         "task": "task",
         "method": "method",
