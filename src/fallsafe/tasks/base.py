@@ -8,6 +8,7 @@ push boundaries, so a push lasts exactly its duration whatever the control rate.
 from __future__ import annotations
 
 import copy
+import math
 from abc import abstractmethod
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -182,8 +183,9 @@ class PushableEnv(RgbArrayRendering, gym.Env):
         """The simulation blew up: a non-finite state, MuJoCo's bad-acceleration warning
         (after which it resets the state to time 0), or simulated time that went back."""
         d = self.data
-        bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
-        finite = np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
+        bad_qacc = d.warning.number[mujoco.mjtWarning.mjWARN_BADQACC] > 0
+        # one reduction per vector: a non-finite entry makes the dot product non-finite
+        finite = math.isfinite(np.dot(d.qpos, d.qpos) + np.dot(d.qvel, d.qvel))
         return bool(bad_qacc or not finite or d.time < self._last_time - 1e-12)
 
     def step(self, action: np.ndarray):

@@ -198,6 +198,8 @@ class HumanWalk(PushableEnv):
         self.left_soles = np.array(
             [m.geom(f"left_{w}_{k}").id for w in ("heel", "toe") for k in (0, 1)]
         )
+        self._is_left_sole = np.zeros(m.ngeom, dtype=bool)  # by geom id: a contact's test
+        self._is_left_sole[self.left_soles] = True
         self.torque_limit = m.jnt_actfrcrange[[m.joint(j).id for j in human.JOINTS], 1]
         # The figures being built now (set_params records the values only after _bind).
         figures = {**self.space.defaults(), **(self._build_params or {})}
@@ -243,10 +245,10 @@ class HumanWalk(PushableEnv):
     def step(self, action: np.ndarray):
         out = super().step(action)
         d = self.data
-        touching = np.isin(d.contact.geom[: d.ncon], self.left_soles).any()
-        x = d.xmat[self.pelvis].reshape(3, 3)[:, 0]
+        touching = self._is_left_sole[d.contact.geom[: d.ncon]].any()
+        # observe() ran in this step: its yaw is the pelvis's now
         self._gait_record.append(
-            (float(d.time), float(np.hypot(*d.qvel[:2])), bool(touching), np.arctan2(x[1], x[0]))
+            (float(d.time), float(np.hypot(*d.qvel[:2])), bool(touching), self._yaw)
         )
         return out
 
@@ -336,6 +338,15 @@ class HumanWalk(PushableEnv):
         c, s = np.cos(yaw), np.sin(yaw)
         return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
 
+    def _update_heading(self) -> None:
+        """The pelvis's yaw and heading rotation now, kept for the rest of the step
+        (reward_terms, the heading features, the gait record) instead of recomputed."""
+        x = self.data.xmat[self.pelvis].reshape(3, 3)[:, 0]
+        self._yaw = np.arctan2(x[1], x[0])
+        c, s = np.cos(self._yaw), np.sin(self._yaw)
+        self._heading_now = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+        self._yaw_sin_cos = [s, c]
+
     def com_velocity(self) -> np.ndarray:
         """Whole-body COM velocity in the world frame, m/s."""
         m, d = self.model, self.data
@@ -344,7 +355,8 @@ class HumanWalk(PushableEnv):
 
     def observe(self) -> np.ndarray:
         d = self.data
-        heading = self._heading()
+        self._update_heading()
+        heading = self._heading_now
         rot = d.xmat[self.pelvis].reshape(3, 3)
         angular = heading @ (rot @ d.qvel[3:6])  # free joint's angular velocity is local
         # Kept for reward_terms(), which follows observe() at every step.
@@ -365,11 +377,7 @@ class HumanWalk(PushableEnv):
         )
 
     def _heading_features(self) -> list[float]:
-        if not self.straight:
-            return []
-        x = self.data.xmat[self.pelvis].reshape(3, 3)[:, 0]
-        yaw = np.arctan2(x[1], x[0])
-        return [np.sin(yaw), np.cos(yaw)]
+        return self._yaw_sin_cos if self.straight else []
 
     def pelvis_tilt(self) -> float:
         """Angle (rad) of the pelvis's rotation away from upright facing +x."""
@@ -389,7 +397,7 @@ class HumanWalk(PushableEnv):
         pose_error = np.sum((d.qpos[self.qadr] - self.gait.pose(phase)) ** 2)
         if self.straight:
             pose_error += self.pelvis_tilt() ** 2
-        heading = self._heading()
+        heading = self._heading_now  # observe()'s, this step
         com_error = np.sum((self._heading_com_velocity - [self.gait.speed, 0.0, 0.0]) ** 2)
         ee = (d.site_xpos[self.ee_sites] - d.xpos[self.pelvis]) @ heading.T
         x = phase * self.gait.samples

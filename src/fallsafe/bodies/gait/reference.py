@@ -6,6 +6,7 @@ joint names and signs; joints a table does not name hold 0.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from importlib import resources
 
@@ -71,6 +72,11 @@ class ReferenceGait:
     def pose(self, phase: float | np.ndarray, joints: tuple[str, ...] = JOINTS) -> np.ndarray:
         """Angles of `joints` at `phase` (scalar or array; wraps), linearly interpolated."""
         table = self._table(joints)
+        if isinstance(phase, float):  # a task's every step: the same arithmetic, no arrays
+            x = (phase % 1.0) * self.samples
+            lo = math.floor(x) % self.samples
+            w = x - math.floor(x)
+            return (1 - w) * table[lo] + w * table[(lo + 1) % self.samples]
         x = (np.asarray(phase, dtype=float) % 1.0) * self.samples
         lo = np.floor(x).astype(int) % self.samples
         hi = (lo + 1) % self.samples
