@@ -1,14 +1,21 @@
-"""Step throughput of fallsafe/ComanStand-v0 with random actions, three ways, side by side:
+"""Step throughput of the COMAN-like humanoid (fallsafe/ComanStand-v0) and the human
+(fallsafe/HumanWalk-v0, straight, unpushed) with random actions, five ways, side by side:
 
 (a) physics alone: `mujoco.rollout` of the same model and controls, no Python per step;
 (b) fallsafe's BatchedVecEnv (N copies in one process, physics in threads);
-(c) Stable-Baselines3's SubprocVecEnv of the same task (one process per copy).
+(c) Stable-Baselines3's SubprocVecEnv (one process per copy);
+(d) Stable-Baselines3's DummyVecEnv (N copies in one process, one after another);
+(e) gymnasium's SyncVectorEnv (the same, gymnasium's way).
 
-All in env steps per second (one env step = frame_skip physics steps), at the task's
-default control rate (frame_skip 5, 100 Hz) and at 50 Hz. Ratios b/a and b/c go to
-benchmarks/results/step_throughput.json. Targets: b/a >= 0.8, b/c >= 3.
+All in env steps per second (one env step = frame_skip physics steps), at 16 and 64
+copies. Then PPO training on the human walking task (the walking config's PPO settings):
+samples per second against physics alone, and where a training iteration's time goes
+(physics, the task's Python, the vector env's bookkeeping and the policy's forward pass,
+the PPO update). Writes benchmarks/results/step_throughput.json; the top-level ratios are
+the COMAN-like humanoid's at 16 copies. Targets: b/a >= 0.8, b/d >= 1.5 at 16 copies;
+PPO on the human >= 0.6 of physics alone.
 
-    python benchmarks/step_throughput.py --envs 16 --steps 300
+    python benchmarks/step_throughput.py --repeats 3 --steps 300
 """
 
 from __future__ import annotations
@@ -25,22 +32,31 @@ import fallsafe  # noqa: F401
 from fallsafe.cores import default_workers
 from fallsafe.learn.vec_env import BatchedVecEnv
 
-TASK = "fallsafe/ComanStand-v0"
+TASKS = {
+    "coman": ("fallsafe/ComanStand-v0", {}),
+    "human": ("fallsafe/HumanWalk-v0", {"straight": True, "push_max": 0.0}),
+}
 
 
-def physics_alone(n: int, steps: int, threads: int, seed: int, frame_skip: int) -> float:
-    env = gym.make(TASK, frame_skip=frame_skip).unwrapped
+def _controls(env, n: int, steps: int, rng: np.random.Generator) -> np.ndarray:
+    """The controls the task writes for random actions, as (n, steps x frame_skip, nu)."""
+    nu, dim = env.model.nu, env.action_space.shape[0]
+    ctrl = np.zeros((n, steps, nu))
+    for i in range(n):
+        for t in range(steps):
+            env.set_control(rng.uniform(-1, 1, dim))
+            ctrl[i, t] = env.data.ctrl
+    return np.repeat(ctrl, env.frame_skip, axis=1)
+
+
+def physics_alone(task: str, kwargs: dict, n: int, steps: int, threads: int, seed: int) -> float:
+    env = gym.make(task, **kwargs).unwrapped
     env.reset(seed=seed)
-    model, frame_skip = env.model, env.frame_skip
-    state_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state = np.zeros(mujoco.mj_stateSize(model, state_spec))
-    mujoco.mj_getState(model, env.data, state, state_spec)
-    rng = np.random.default_rng(seed)
-    # The same controls the env would write: servo targets around the stance, no motor torque.
-    ctrl = np.zeros((n, steps * frame_skip, model.nu))
-    servos = [model.actuator(f"{j}_servo").id for j in env.action_names]
-    targets = env.initial_qpos()[env._qadr] + env.action_scale * rng.uniform(-1, 1, (n, steps, 23))
-    ctrl[:, :, servos] = np.repeat(targets, frame_skip, axis=1)
+    model = env.model
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.zeros(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, env.data, state, spec)
+    ctrl = _controls(env, n, steps, np.random.default_rng(seed))
     datas = [mujoco.MjData(model) for _ in range(threads)]
     initial = np.repeat(state[None], n, axis=0)
     with rollout.Rollout(nthread=threads if threads > 1 else 0) as r:
@@ -50,10 +66,13 @@ def physics_alone(n: int, steps: int, threads: int, seed: int, frame_skip: int) 
     return n * steps / elapsed
 
 
-def step_vec(vec, n: int, steps: int, seed: int) -> float:
+def step_vec(vec, n: int, steps: int, seed: int, gymnasium_api: bool = False) -> float:
     rng = np.random.default_rng(seed)
-    actions = rng.uniform(-1, 1, (steps, n, 23))
-    vec.reset()
+    actions = rng.uniform(-1, 1, (steps, n, vec.action_space.shape[-1]))
+    if gymnasium_api:
+        vec.reset(seed=seed)
+    else:
+        vec.reset()
     start = time.perf_counter()
     for t in range(steps):
         vec.step(actions[t])
@@ -62,79 +81,161 @@ def step_vec(vec, n: int, steps: int, seed: int) -> float:
     return n * steps / elapsed
 
 
-def make_subproc(n: int, frame_skip: int):
-    from stable_baselines3.common.vec_env import SubprocVecEnv
+def vector_envs(task: str, kwargs: dict, n: int, threads: int, seed: int) -> dict:
+    """Steps per second of (b)-(e) for `n` copies."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    return SubprocVecEnv(
-        [lambda: gym.make(TASK, frame_skip=frame_skip) for _ in range(n)], start_method="fork"
-    )
+    def make():
+        return gym.make(task, **kwargs)
+
+    return {
+        "b_batched_vec_env": step_vec(
+            BatchedVecEnv(task, n=n, threads=threads, seed=seed, **kwargs), n, STEPS, seed
+        ),
+        "c_subproc_vec_env": step_vec(
+            SubprocVecEnv([make] * n, start_method="fork"), n, STEPS, seed
+        ),
+        "d_dummy_vec_env": step_vec(DummyVecEnv([make] * n), n, STEPS, seed),
+        "e_gymnasium_sync_vector_env": step_vec(
+            gym.vector.SyncVectorEnv([make] * n), n, STEPS, seed, gymnasium_api=True
+        ),
+    }
+
+
+STEPS = 300
+
+
+def ppo_profile(iterations: int, threads: int, seed: int) -> dict:
+    """PPO on the human walking task: samples per second and the split of its time."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from fallsafe.learn.ppo import PPOSettings, new_ppo
+    from fallsafe.methods.assist.config import WalkingConfig
+
+    torch.set_num_threads(1)
+    config = WalkingConfig(straight=True, push_max=0.0)
+    task, kwargs = TASKS["human"]
+    venv = BatchedVecEnv(task, n=config.n_envs, threads=threads, seed=seed, **kwargs)
+    env_time = [0.0]
+    step_wait = venv.step_wait
+
+    def timed_step_wait():  # the seconds spent inside the vector env's step
+        start = time.perf_counter()
+        out = step_wait()
+        env_time[0] += time.perf_counter() - start
+        return out
+
+    venv.step_wait = timed_step_wait
+    model = new_ppo(venv, PPOSettings.of(config), seed)
+    marks: dict[str, float] = {"collect": 0.0, "update": 0.0}
+
+    class Marks(BaseCallback):
+        def _on_rollout_start(self) -> None:
+            now = time.perf_counter()
+            if self.last is not None:
+                marks["update"] += now - self.last
+            self.start = now
+
+        def _on_rollout_end(self) -> None:
+            self.last = time.perf_counter()
+            marks["collect"] += self.last - self.start
+
+        def _on_step(self) -> bool:
+            return True
+
+    marks_cb = Marks()
+    marks_cb.last = None
+    samples = iterations * config.n_envs * config.n_steps
+    start = time.perf_counter()
+    model.learn(samples, callback=marks_cb)
+    total = time.perf_counter() - start
+    marks["update"] += time.perf_counter() - marks_cb.last
+    physics = physics_alone(task, kwargs, config.n_envs, 200, threads, seed)
+    env_seconds = env_time[0]
+    venv.close()
+    physics_seconds = samples / physics
+    return {
+        "samples": samples,
+        "samples_per_s": samples / total,
+        "physics_alone_steps_per_s": physics,
+        "ratio_over_physics": samples / total / physics,
+        "seconds": {
+            "total": total,
+            "physics (as physics alone would take)": physics_seconds,
+            "the task's Python and the threads' overhead": env_seconds - physics_seconds,
+            "SB3's rollout bookkeeping and the policy's forward pass": marks["collect"]
+            - env_seconds,
+            "PPO update": marks["update"],
+        },
+        "settings": PPOSettings.of(config).model_dump(),
+    }
 
 
 def main() -> None:
+    global STEPS
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--envs", type=int, default=16)
-    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--copies", type=int, nargs="+", default=[16, 64])
+    parser.add_argument("--steps", type=int, default=300, help="env steps per copy and run")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--ppo-iterations", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument(
-        "--frame-skip",
-        type=int,
-        nargs="+",
-        default=[5, 10],
-        help="physics steps per env step; the first is the headline (task default)",
-    )
     args = parser.parse_args()
+    STEPS = args.steps
     threads = default_workers()
     result: dict = {
         "budget": {
-            "envs": args.envs,
+            "copies": args.copies,
             "steps": args.steps,
             "repeats": args.repeats,
             "threads": threads,
-            "frame_skips": args.frame_skip,
+            "ppo_iterations": args.ppo_iterations,
         },
-        "targets": {"b_over_a": 0.8, "b_over_c": 3.0},
-        "by_frame_skip": {},
+        "targets": {"b_over_a": 0.8, "b_over_d": 1.5, "ppo_over_physics": 0.6},
+        "by_task": {},
     }
-    for frame_skip in args.frame_skip:
-        rows = {"a_physics_alone": [], "b_batched_vec_env": [], "c_subproc_vec_env": []}
-        # Interleave the three so machine noise hits each alike.
-        for r in range(args.repeats):
-            seed = args.seed + r
-            rows["a_physics_alone"].append(
-                physics_alone(args.envs, args.steps, threads, seed, frame_skip)
+    for name, (task, kwargs) in TASKS.items():
+        result["by_task"][name] = {}
+        for n in args.copies:
+            rows: dict[str, list[float]] = {"a_physics_alone": []}
+            # Interleaved so that machine noise hits each alike.
+            for r in range(args.repeats):
+                seed = args.seed + r
+                rows["a_physics_alone"].append(
+                    physics_alone(task, kwargs, n, args.steps, threads, seed)
+                )
+                for key, value in vector_envs(task, kwargs, n, threads, seed).items():
+                    rows.setdefault(key, []).append(value)
+            a, b, c, d, e = (np.array(v) for v in rows.values())
+            # Ratios of runs made side by side, then their median: robust to a noisy machine.
+            result["by_task"][name][str(n)] = {
+                "env_steps_per_s": rows,
+                "best_env_steps_per_s": {k: max(v) for k, v in rows.items()},
+                "ratio_b_over_a": float(np.median(b / a)),
+                "ratio_b_over_c": float(np.median(b / c)),
+                "ratio_over_dummy": float(np.median(b / d)),
+                "ratio_over_gymnasium_sync": float(np.median(b / e)),
+            }
+            row = result["by_task"][name][str(n)]
+            print(
+                f"{name} x{n}: b/a {row['ratio_b_over_a']:.2f}, b/d {row['ratio_over_dummy']:.2f},"
+                f" b/c {row['ratio_b_over_c']:.2f}, b/e {row['ratio_over_gymnasium_sync']:.2f}",
+                {k: round(v) for k, v in row["best_env_steps_per_s"].items()},
+                flush=True,
             )
-            vec = BatchedVecEnv(
-                TASK, n=args.envs, threads=threads, seed=seed, frame_skip=frame_skip
-            )
-            rows["b_batched_vec_env"].append(step_vec(vec, args.envs, args.steps, seed))
-            rows["c_subproc_vec_env"].append(
-                step_vec(make_subproc(args.envs, frame_skip), args.envs, args.steps, seed)
-            )
-        best = {k: max(v) for k, v in rows.items()}
-        # Ratios of runs made side by side, then their median: robust to a noisy machine.
-        a, b, c = (np.array(rows[k]) for k in rows)
-        result["by_frame_skip"][str(frame_skip)] = {
-            "env_steps_per_s": rows,
-            "best_env_steps_per_s": best,
-            "paired_ratios_b_over_a": (b / a).tolist(),
-            "paired_ratios_b_over_c": (b / c).tolist(),
-            "ratio_b_over_a": float(np.median(b / a)),
-            "ratio_b_over_c": float(np.median(b / c)),
-        }
-    # The task's default control rate is the headline.
-    default = result["by_frame_skip"][str(args.frame_skip[0])]
-    result["ratio_b_over_a"] = default["ratio_b_over_a"]
-    result["ratio_b_over_c"] = default["ratio_b_over_c"]
+    headline = result["by_task"]["coman"][str(args.copies[0])]
+    for key in ("ratio_b_over_a", "ratio_over_dummy", "ratio_b_over_c"):
+        result[key] = headline[key]
+    result["ppo_human_walk"] = ppo_profile(args.ppo_iterations, threads, args.seed)
+    ppo = result["ppo_human_walk"]
+    print(
+        f"PPO human walk: {ppo['samples_per_s']:.0f} samples/s, "
+        f"{ppo['ratio_over_physics']:.2f} of physics alone;",
+        {k: round(v, 1) for k, v in ppo["seconds"].items()},
+    )
     from _common import write
 
-    path = write("step_throughput.json", result)
-    for fs, row in result["by_frame_skip"].items():
-        print(
-            f"frame_skip {fs}: b/a {row['ratio_b_over_a']:.2f}, b/c {row['ratio_b_over_c']:.2f},",
-            {k: round(v) for k, v in row["best_env_steps_per_s"].items()},
-        )
-    print("->", path)
+    print("->", write("step_throughput.json", result))
 
 
 if __name__ == "__main__":
