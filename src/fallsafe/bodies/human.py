@@ -188,9 +188,19 @@ TEST_RANGES = {
 OBSERVABLE = ("mass", "height", "leg_length", "foot_length")
 
 
-def parameter_space() -> ParameterSpace:
+class PeopleSpace(ParameterSpace):
+    """The human's parameters, where a draw is a person: the hidden dynamics uniform on
+    their ranges, the body figures by `sample_shape` (legs that fit the height)."""
+
+    def sample(self, rng: np.random.Generator, split: str = "train") -> dict[str, float]:
+        values = super().sample(rng, split)
+        values.update(sample_shape(rng, split))
+        return values
+
+
+def parameter_space() -> PeopleSpace:
     """The human's observable and hidden parameters with the thesis's ranges."""
-    return ParameterSpace(TRAIN_RANGES, TEST_RANGES, parameters=PARAMETERS)
+    return PeopleSpace(TRAIN_RANGES, TEST_RANGES, parameters=PARAMETERS)
 
 
 # Leg length and height are sampled jointly: hip joint to ankle is 0.44-0.54 of the height
@@ -246,7 +256,6 @@ def thesis_agents(seed: int = 0, train: int = 10, test: int = 5) -> list[dict]:
     for split, count in (("train", train), ("test", test)):
         for k in range(count):
             values = space.sample(rng, split)
-            values.update(sample_shape(rng, split))
             agents.append({"name": f"{split}-{k:02d}", "split": split, "params": values})
     return agents
 

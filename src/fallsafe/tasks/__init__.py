@@ -9,6 +9,7 @@ HOPPER = "fallsafe/Hopper-v0"
 WALKER2D = "fallsafe/Walker2d-v0"
 HUMAN_WALK = "fallsafe/HumanWalk-v0"
 ASSISTED_WALK = "fallsafe/AssistedWalk-v0"
+ASSISTIVE_TRANSFER = "fallsafe/AssistiveTransfer-v0"
 CARTPOLE_SWINGUP = "fallsafe/CartpoleSwingUp-v0"
 HOPPER_GETUP = "fallsafe/HopperGetUp-v1"
 WALKER_PUSHED = "fallsafe/WalkerPushed-v0"
@@ -33,6 +34,9 @@ if HUMAN_WALK not in registry:
 
 if ASSISTED_WALK not in registry:
     register(ASSISTED_WALK, entry_point="fallsafe.tasks.assisted_walk:AssistedWalk")
+
+if ASSISTIVE_TRANSFER not in registry:
+    register(ASSISTIVE_TRANSFER, entry_point="fallsafe.tasks.assistive_transfer:AssistiveTransfer")
 
 # The quadruped's tasks end their own episodes (episode_seconds).
 for _id, _entry in ((QUADRUPED_IN_PLACE, "QuadrupedInPlace"), (QUADRUPED_WALK, "QuadrupedWalk")):
@@ -68,6 +72,7 @@ for _id, _entry in (
 
 __all__ = [
     "ASSISTED_WALK",
+    "ASSISTIVE_TRANSFER",
     "CARTPOLE_SWINGUP",
     "HOPPER_GETUP",
     "HUMANOID_OFF_PLANE",

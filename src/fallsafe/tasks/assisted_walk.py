@@ -8,7 +8,9 @@ whatever the device does. The agent acting here is the device (thesis 4.3):
   (`exo.ExoSensors`): with `sensors='imu'` the pelvis frame's angular acceleration and
   angular velocity (3 + 3), with `'encoders'` the actuated hips' angles and velocities
   (2 + 2 for the 2D device, 4 + 4 for the 3D one), with `'both'` all of them in the
-  thesis's order (10 numbers for the 2D device, 14 for the 3D one). Scaled by
+  thesis's order (10 numbers for the 2D device, 14 for the 3D one), with `'state'` chapter
+  5's device state: angular velocity, orientation (roll, pitch, yaw), linear acceleration,
+  hip angles and velocities (13 numbers for the 2D device, 17 for the 3D one). Scaled by
   `OBSERVATION_SCALE` so that every entry is of order one.
 - Action: hip torques in [-1, 1] times `torque_limit` (flexion per side for the 2D
   device; flexion and adduction for the 3D one); the motors saturate at the limit too.
@@ -45,16 +47,18 @@ import numpy as np
 
 from fallsafe.bodies import exo
 from fallsafe.errors import FallsafeError
-from fallsafe.sim.sensors import DelayedSensor
+from fallsafe.sim.sensors import DelayedSensor, roll_pitch_yaw
 from fallsafe.tasks.human_walk import WEIGHTS, HumanWalk
 
-SENSORS = ("imu", "encoders", "both")
+SENSORS = ("imu", "encoders", "both", "state")
 SWITCHES = ("always", "off", "push", "predictor")
 OBSERVATION_SCALE = {
     "angular_acceleration": 0.05,
     "angular_velocity": 0.5,
     "hip_angle": 1.0,
     "hip_velocity": 0.1,
+    "orientation": 1.0,
+    "linear_acceleration": 0.1,
 }
 REWARD_WEIGHTS = {"pelvis_velocity": 2.0, "pelvis_angular_velocity": 1.2, "torque": 0.001}
 STEADY_SECONDS = 1.0
@@ -81,9 +85,11 @@ def sensor_layout(sensors: str, actuation: str) -> dict[str, slice]:
         raise FallsafeError(f"actuation '{actuation}': expected '2d' or '3d'")
     hips = len(exo.actuated_joints(actuation))
     parts: list[tuple[str, int]] = []
+    if sensors == "state":  # chapter 5's device state
+        parts += [("angular_velocity", 3), ("orientation", 3), ("linear_acceleration", 3)]
     if sensors in ("imu", "both"):
         parts += [("angular_acceleration", 3), ("angular_velocity", 3)]
-    if sensors in ("encoders", "both"):
+    if sensors in ("encoders", "both", "state"):
         parts += [("hip_angle", hips), ("hip_velocity", hips)]
     layout, start = {}, 0
     for name, size in parts:
@@ -110,7 +116,7 @@ class AssistedWalk(HumanWalk):
         human: Controller | None = None,
         human_options: Mapping[str, Any] | None = None,
         actuation: Literal["2d", "3d"] = "2d",
-        sensors: Literal["imu", "encoders", "both"] = "both",
+        sensors: Literal["imu", "encoders", "both", "state"] = "both",
         torque_limit: float = exo.TORQUE_LIMIT,
         sensor_delay: float = 0.04,
         device_mass: float = exo.DEVICE_MASS,
@@ -255,6 +261,8 @@ class AssistedWalk(HumanWalk):
             value = reading[self.device_sensors.layout[name]]
             if name in ("hip_angle", "hip_velocity"):
                 value = value[self.encoder_index]
+            elif name == "orientation":  # the IMU's quaternion as roll, pitch and yaw
+                value = roll_pitch_yaw(value)
             parts.append(OBSERVATION_SCALE[name] * value)
         observation = np.concatenate(parts)
         self._update_switch(observation)

@@ -34,3 +34,17 @@ def test_shipped_stepping_policies_recover_a_diagonal_push_the_controllers_alone
     stepper_alone = ComanBalance(model_based="stepping")
     assert _survived(stepper_alone, lambda obs: np.zeros(12), 45.0, 70.0) == 0.0
     assert _survived(env, policy.act, 45.0, 70.0) == 1.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["postural-adaptive", "stepping-uniform"])
+def test_a_shipped_policy_reproduces_its_manifests_region(name):
+    from fallsafe.evaluate import evaluate_region
+    from fallsafe.methods.balance.config import BalanceConfig
+    from fallsafe.methods.balance.train import evaluation_protocol
+
+    folder = shipped(f"balance/{name}")
+    manifest = json.loads((folder / "manifest.json").read_text())
+    config = BalanceConfig(**manifest["config"])
+    region = evaluate_region(evaluation_protocol(str(folder), config, config.final_trials))
+    assert region.max_force_N == manifest["metrics"]["region"]["max_force_N"]

@@ -1,0 +1,114 @@
+"""fallsafe/AssistiveTransfer-v0: one exoskeleton recovery policy for many people (thesis
+chapter 5's assistive device), the task that error-aware policies, domain randomisation
+and the universal policy are compared on.
+
+It is `AssistedWalk` with chapter 5's design and the people as its parameters:
+
+- The person: the human's nine parameters (`human.parameter_space()`, a `PeopleSpace`):
+  observable mu = mass, height, leg length, foot length; hidden nu = joint damping,
+  maximum torque, PD gains, sensing delay; training and testing ranges as the thesis's.
+  The one walking policy (shipped `walking/human` by default) walks every person; it is
+  given their figures, as in training.
+- Observation: the device's 17-number state (`sensors='state'`, 3D device): angular
+  velocity, orientation (roll, pitch, yaw), linear acceleration, four hip angles and
+  four hip velocities, `sensor_delay` late; then the parameters `observed` (normalised
+  so that their training range is [-1, 1]) for the policies that are given them.
+- Action: 4 hip torques (flexion and adduction per side); reward R_exo (AssistedWalk's).
+- Episodes: one 50 ms pelvis push per episode from any direction, 0-`push_max` N; the
+  device acts from the push (`switch='push'`) and the steps before it are skipped
+  (`skip_idle`), as the recovery policy trains.
+
+`restore_state` starts the device from a recorded state (for the error function's
+rollouts): the device on, the sensors' histories holding only that state's reading.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from fallsafe.bodies import human
+from fallsafe.params import ParameterSpace
+from fallsafe.tasks.assisted_walk import AssistedWalk
+
+
+class AssistiveTransfer(AssistedWalk):
+    def __init__(
+        self,
+        observed: Sequence[str] | None = None,
+        actuation: str = "3d",
+        sensors: str = "state",
+        switch: str = "push",
+        skip_idle: bool = True,
+        push_max: float = 1500.0,
+        episode_seconds: float = 4.0,
+        **kwargs: Any,
+    ):
+        """`observed`: parameters appended to the observation, in that order. The rest
+        go to `AssistedWalk` (human_policy, torque_limit, sensor_delay, params, ...)."""
+        space = self.parameter_space()
+        self._observed = [space.get(name).name for name in observed or []]
+        self._param_obs = np.zeros(len(self._observed))
+        self._restored = False
+        super().__init__(
+            actuation=actuation,
+            sensors=sensors,
+            switch=switch,
+            skip_idle=skip_idle,
+            push_max=push_max,
+            episode_seconds=episode_seconds,
+            **kwargs,
+        )
+        size = self.observation_space.shape[0] + len(self._observed)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (size,))
+
+    @classmethod
+    def parameter_space(cls) -> ParameterSpace:
+        """The people: the human's parameters with the thesis's ranges."""
+        return human.parameter_space()
+
+    def set_params(self, values: Mapping[str, float]) -> None:
+        super().set_params(values)
+        self._param_obs = self.space.normalise(self.space.complete(values), self._observed)
+
+    def restore_state(self, qpos: np.ndarray, qvel: np.ndarray, time: float = 0.0) -> np.ndarray:
+        """Put the person in (qpos, qvel) at `time` (the gait's phase follows it) with the
+        device on and no push to come, as at an episode's start, and return the
+        observation."""
+        d = self.data
+        d.qpos[:], d.qvel[:], d.time = qpos, qvel, time
+        d.xfrc_applied[:] = 0.0
+        mujoco.mj_forward(self.model, d)
+        self.pushes = []
+        self.fall_time = None
+        self.is_diverged = False
+        self._last_time = float(d.time)
+        self.previous_action = np.zeros(len(human.JOINTS))
+        self._gait_record = []
+        self.sensor.reset()
+        self.device_sensors.reset()
+        self.human_sensor.reset()
+        self.last_torque = np.zeros(self.action_space.shape[0])
+        self._restored = True
+        self.device_on = True
+        return self._observation()
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._restored = False
+        return super().reset(seed=seed, options=options)
+
+    def _update_switch(self, observation: np.ndarray) -> None:
+        if self._restored:  # a restored state's device stays on: its push is behind it
+            self.device_on = True
+            return
+        super()._update_switch(observation)
+
+    def _observation(self) -> np.ndarray:
+        obs = super()._observation()
+        if not self._observed:
+            return obs
+        return np.concatenate([obs, self._param_obs]).astype(self.observation_space.dtype)
