@@ -65,18 +65,27 @@ def make_controller(name: str, env: PushableEnv, seed: int = 0):
         high = np.where(np.isfinite(space.high), space.high, 1.0)
         return RandomController(low, high, seed)
     from fallsafe import policies
+    from fallsafe.learn.artifacts import read_manifest
     from fallsafe.learn.policy import load_policy
 
     if policies.is_shipped(name) and not Path(name).exists():
         card = policies.card(name)
-        method = str(card.get("method"))
-        if card.get("task") is None or method.startswith("transfer"):
+        if card.get("task") is None:
             raise FallsafeError(
-                f"shipped policy '{name}' ({method}) does not act on a task's observation "
-                "alone; expected a balance, walking or relay policy"
+                f"shipped policy '{name}' ({card.get('method')}) does not act on a task's "
+                "observation; expected a balance, walking, relay or transfer policy"
             )
         return policies.load(name)
+    folder = Path(name)
+    if (folder / "manifest.json").is_file() and _is_transfer(read_manifest(folder)):
+        from fallsafe.methods.transfer.policy import TransferPolicy
+
+        return TransferPolicy.load(name)[0]  # acts on observations with mu appended
     return load_policy(name)
+
+
+def _is_transfer(manifest: dict[str, Any]) -> bool:
+    return str(manifest.get("method", "")).startswith("transfer")
 
 
 def default_controller(env: PushableEnv):
@@ -249,14 +258,16 @@ def _check_policy_spaces(controller, env: PushableEnv, config: RegionConfig) -> 
     model = getattr(controller, "model", None)
     if model is None:
         return
-    for what, policy_space, task_space in (
-        ("observation", model.observation_space, env.observation_space),
-        ("action", model.action_space, env.action_space),
+    # a transfer policy's model also sees its error estimate, which it adds itself
+    observation = getattr(controller, "observation_shape", model.observation_space.shape)
+    for what, policy_shape, task_shape in (
+        ("observation", observation, env.observation_space.shape),
+        ("action", model.action_space.shape, env.action_space.shape),
     ):
-        if policy_space.shape != task_space.shape:
+        if policy_shape != task_shape:
             raise FallsafeError(
-                f"policy '{config.controller}' takes {what}s of shape {policy_space.shape}, "
-                f"task '{config.model or config.task}' has {task_space.shape}; give the task "
+                f"policy '{config.controller}' takes {what}s of shape {policy_shape}, "
+                f"task '{config.model or config.task}' has {task_shape}; give the task "
                 "it was trained on (its manifest.json names it)"
             )
 

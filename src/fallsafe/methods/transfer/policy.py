@@ -20,6 +20,13 @@ class TransferPolicy:
     def __init__(self, model, error_fn: ErrorFunction | None, state_dim: int) -> None:
         self.model, self.error_fn, self.state_dim = model, error_fn, state_dim
 
+    @property
+    def observation_shape(self) -> tuple[int, ...]:
+        """The observations `act` takes: the task's, with mu appended (EAP's error is its
+        own to add)."""
+        size = self.model.observation_space.shape[0]
+        return (size - (self.error_fn.error_dim if self.error_fn is not None else 0),)
+
     def mean_action(self, obs: np.ndarray) -> np.ndarray:
         return self.model.policy.predict(obs.astype(np.float32), deterministic=True)[0]
 

@@ -236,6 +236,7 @@ class TransferTraining(TrainingRun):
         return self.write_results(
             f"zero-shot transfer: {c.task}, {c.method}",
             task=c.task_id,
+            task_kwargs={"observed": self.observed},
             algorithm="PPO",
             iterations=self.chunk,
             steps=int(self.model.num_timesteps) + self.error_steps,
