@@ -26,12 +26,69 @@ import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 from _common import RESULTS, write
 
 from fallsafe.methods.transfer.config import BUDGET, MAX_RETURN
 from fallsafe.sweep import SweepConfig, run_sweep
 
 METHODS = ("eap", "dr", "up")
+# The thesis's 15 people: 10 in D (7 for training, 3 for the error function's validation)
+# and 5 for testing.
+TASK_SETTINGS = {"assistive": {"n_train_envs": 7, "n_validation_envs": 3, "test_envs": 5}}
+# Each test person's region: 50 ms pelvis pushes at 30% of the left swing, 8 directions.
+REGION = {
+    "task": "fallsafe/AssistiveTransfer-v0", "directions": 8, "duration": 0.05,
+    "onset": 1.0, "onset_phase": 0.3, "stay_up": 3.0, "magnitude_max": 1500.0,
+    "tolerance": 25.0, "seed": 0,
+}  # fmt: skip
+
+
+def people_walk(people: list[dict]) -> list[dict]:
+    """Whether each person, wearing the idle device, walks 20 s unpushed under the walking
+    policy (the condition for reporting any device result on them)."""
+    from fallsafe.tasks.assisted_walk import AssistedWalk
+
+    rows = []
+    for k, person in enumerate(people):
+        env = AssistedWalk(switch="off", push_max=0.0, episode_seconds=20.0, params=person)
+        env.reset(seed=k)
+        fell = False
+        while True:
+            _, _, fell, truncated, _ = env.step(np.zeros(env.action_space.shape))
+            if fell or truncated:
+                break
+        rows.append({"person": k, "walked_20s": not fell, "seconds": float(env.data.time)})
+    return rows
+
+
+def people_regions(folders: dict[str, list[str]], people: list[dict], trials: int) -> dict:
+    """Each method's stability region on each test person, per seed; the mean area."""
+    from fallsafe.evaluate import RegionConfig, evaluate_region
+
+    out = {}
+    for method in METHODS:
+        areas = []  # [seed][person]
+        for folder in folders[method]:
+            manifest = json.loads((Path(folder) / "manifest.json").read_text())
+            row = []
+            for person in people:
+                config = RegionConfig(
+                    **REGION, controller=folder, trials=trials,
+                    task_kwargs={"observed": manifest["observed"], "params": person},
+                )  # fmt: skip
+                row.append(evaluate_region(config).area_N2)
+            areas.append(row)
+        per_person = np.mean(areas, axis=0)
+        out[method] = {
+            "area_N2_per_seed_and_person": areas,
+            "mean_area_N2_per_person": per_person.tolist(),
+            "mean_area_N2": float(np.mean(areas)),
+            "std_over_seeds_N2": float(np.std(np.mean(areas, axis=1))),
+        }
+        print(f"{method}: mean region {out[method]['mean_area_N2']:.0f} N^2", flush=True)
+    out["protocol"] = {**REGION, "trials": trials}
+    return out
 
 
 def sweep_runs(task: str, seeds: int, ablations: list[str], ablation_seeds: int) -> list[tuple]:
@@ -72,8 +129,22 @@ def main() -> None:
         help="quadruped tasks: a sysid.json; test every policy on its stand-in robot (base, "
         "a foam mat, a 3.4 kg load, both), told the identified values",
     )  # fmt: skip
+    parser.add_argument(
+        "--region-trials", type=int, default=3,
+        help="assistive: trials per push of each test person's stability region",
+    )  # fmt: skip
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE",
+        help="a setting of every run (docs/transfer.md lists them), e.g. error_samples=200",
+    )  # fmt: skip
     args = parser.parse_args()
     steps = args.steps or BUDGET[args.task]
+    overrides = {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            parser.error(f"--set {item}: expected KEY=VALUE")
+        overrides[key] = yaml.safe_load(value)
     args.root.mkdir(parents=True, exist_ok=True)
     if args.ablation_seeds is not None and not 1 <= args.ablation_seeds <= args.seeds:
         parser.error(f"--ablation-seeds must be between 1 and --seeds ({args.seeds})")
@@ -81,7 +152,12 @@ def main() -> None:
     labelled = sweep_runs(args.task, args.seeds, args.ablation, len(seeds))
     sweep = SweepConfig(
         method="transfer",
-        settings={"task": args.task, "total_steps": steps},
+        settings={
+            "task": args.task,
+            "total_steps": steps,
+            **TASK_SETTINGS.get(args.task, {}),
+            **overrides,
+        },  # fmt: skip
         runs=[own for _, own in labelled],
         metrics=["test_mean_return"],
     )
@@ -133,6 +209,16 @@ def main() -> None:
         "thesis": {"eap_over_dr": "0.60-1.16", "eap_over_up": "0.12-0.77", "best_horizon": 5},
         "testing_environments": manifests[0]["environments"]["testing"],
     }
+    if args.task == "assistive":
+        people = manifests[0]["environments"]["testing"]
+        result["people_walk_20s"] = people_walk(people)
+        if not all(p["walked_20s"] for p in result["people_walk_20s"]):
+            raise SystemExit("a test person does not walk 20 s unpushed: no device result")
+        result["regions"] = people_regions(folders, people, args.region_trials)
+        area = {m: result["regions"][m]["mean_area_N2"] for m in METHODS}
+        result["region_eap_over_dr"] = area["eap"] / area["dr"] if area["dr"] else None
+        result["region_eap_over_up"] = area["eap"] / area["up"] if area["up"] else None
+        result["targets"] = {"region_eap_over_dr": 1.3, "region_eap_over_up": 1.0}
     if args.sensitivity:
         result["sensitivity"] = _sensitivity(args.task, folders)
         _plot_sensitivity(result["sensitivity"], RESULTS / f"transfer_{args.task}_sensitivity.png")

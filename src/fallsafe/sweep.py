@@ -103,6 +103,13 @@ class _Run:
 
 def _train(job: _Run) -> dict[str, Any]:
     """Train (or resume, or read) one run; its manifest's metrics or its failure."""
+    try:
+        return _train_or_read(job)
+    except Exception as err:  # one run's failure is the table's to report, not the sweep's
+        return {"status": f"failed: {type(err).__name__}: {err}"}
+
+
+def _train_or_read(job: _Run) -> dict[str, Any]:
     config_path, trainer_path = TRAINERS[job.method]
     config = _load(config_path)(**job.settings)
     folder = Path(job.folder)
@@ -119,11 +126,10 @@ def _train(job: _Run) -> dict[str, Any]:
             print(line, file=log_file, flush=True)
 
         try:
-            trainer = _load(trainer_path)(config, folder, resume=resume, log=log)
-            manifest = trainer.run()
-        except Exception as err:  # one run's failure is the table's to report, not the sweep's
+            manifest = _load(trainer_path)(config, folder, resume=resume, log=log).run()
+        except Exception as err:
             log(f"failed: {type(err).__name__}: {err}")
-            return {"status": f"failed: {type(err).__name__}: {err}"}
+            raise
     return {"status": "resumed" if resume else "trained", "manifest": manifest}
 
 
@@ -158,9 +164,17 @@ def run_sweep(
     log(f"sweep: {len(jobs)} runs of {sweep.method} -> {out} (logs: <run>/train.log)")
     start = time.perf_counter()
     rows = []
-    for own, job, result in zip(
-        sweep.run_settings(), jobs, run_jobs(_train, jobs, workers, ray), strict=False
-    ):
+    results = run_jobs(_train, jobs, workers, ray)
+    for own, job in zip(sweep.run_settings(), jobs, strict=True):
+        try:
+            result = next(results)
+        except StopIteration:  # the pool broke (see below): the runs not reported failed
+            result = {"status": "failed: the worker pool stopped before this run"}
+        except (KeyboardInterrupt, SystemExit):
+            raise
+        except Exception as err:  # a worker died (out of memory, a crash): the rest go on
+            result = {"status": f"failed: {type(err).__name__}: {err}"}
+            results = iter(())
         manifest = result.get("manifest", {})
         values = {k: metric(manifest.get("metrics", {}), k) for k in keys}
         rows.append(
@@ -175,6 +189,8 @@ def run_sweep(
         )
         shown = ", ".join(f"{k} {_text(v)}" for k, v in values.items())
         log(f"  {rows[-1]['run']}: {result['status']}" + (f", {shown}" if manifest else ""))
+    for _ in results:  # every run reported: the pool ends as a finished one
+        pass
     table = {
         "sweep": sweep.model_dump(mode="json"),
         "runs": rows,
@@ -192,12 +208,13 @@ def run_sweep(
 
 def _groups(rows: list[dict[str, Any]], keys: list[str]) -> list[dict[str, Any]]:
     """Rows that differ only in their seed, with each metric's mean, std and count."""
-    groups: dict[str, list[dict[str, Any]]] = {}
+    groups: dict[str, tuple[str, list[dict[str, Any]]]] = {}
     for row in rows:
         own = {k: v for k, v in row["settings"].items() if k != "seed"}
-        groups.setdefault(run_name(own) if own else "", []).append(row)
+        key = json.dumps(own, sort_keys=True)
+        groups.setdefault(key, (run_name(own) if own else "", []))[1].append(row)
     out = []
-    for name, members in groups.items():
+    for name, members in groups.values():
         stats = {}
         for key in keys:
             values = [r["metrics"][key] for r in members]

@@ -157,3 +157,23 @@ def test_every_trial_is_a_job_and_the_directions_search_in_rounds(monkeypatch):
     assert batches[0] == 2 * 3
     assert sum(batches) == 3 * sum(len(e) for e in result.evaluated)
     assert len(batches) == max(len(e) for e in result.evaluated)
+
+
+def test_a_random_controllers_trial_acts_alike_whatever_ran_before_it(monkeypatch):
+    from fallsafe.evaluate import region
+
+    first_actions = []
+    real = region.run_trial
+
+    def recording(env, controller, push, horizon, seed):
+        first_actions.append(controller.act(np.zeros(env.observation_space.shape)))
+        return real(env, controller, push, horizon, seed)
+
+    monkeypatch.setattr(region, "run_trial", recording)
+    settings = RegionConfig(**QUICK, controller="random").model_dump()
+    trial = region._Trial("one evaluation", settings, 0, 0.0, 10.0, trial=1)
+    other = region._Trial("one evaluation", settings, 1, 120.0, 30.0, trial=0)
+    for job in (trial, other, trial):  # the same trial after another on this worker
+        region._push_trial(job)
+    np.testing.assert_array_equal(first_actions[0], first_actions[2])
+    assert not np.array_equal(first_actions[0], first_actions[1])

@@ -49,7 +49,7 @@ def test_names_that_are_not_shipped_or_cannot_act_are_refused():
     with pytest.raises(FallsafeError, match="no shipped policy"):
         policies.shipped("../policies/balance/postural-adaptive")
     env = make_agent(RegionConfig())
-    with pytest.raises(FallsafeError, match="does not act on a task's observation alone"):
+    with pytest.raises(FallsafeError, match="does not act on a task's observation; expected"):
         make_controller("falling/mixture", env)
 
 

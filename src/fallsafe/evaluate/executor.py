@@ -49,6 +49,10 @@ def run_jobs(
     )
     try:
         yield from pool.map(fn, jobs)
+    except GeneratorExit:
+        # The caller stopped reading: no new job starts; the running ones finish.
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
     except BaseException:
         # Ctrl-C or an error: stop the workers now rather than after their running jobs.
         for process in list(getattr(pool, "_processes", {}).values()):

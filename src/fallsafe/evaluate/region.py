@@ -196,12 +196,14 @@ _AGENT: tuple[str, RegionConfig, PushableEnv, Any] | None = None
 
 def _agent_for(job: _Trial) -> tuple[RegionConfig, PushableEnv, Any]:
     global _AGENT
-    if _AGENT is None or _AGENT[0] != job.evaluation:
+    agent = _AGENT
+    if agent is None or agent[0] != job.evaluation:
         _AGENT = None  # free the last evaluation's agent before building this one
         c = RegionConfig(**job.config)
         env = make_agent(c)
-        _AGENT = (job.evaluation, c, env, make_controller(c.controller, env, c.seed))
-    return _AGENT[1:]
+        agent = (job.evaluation, c, env, make_controller(c.controller, env, c.seed))
+        _AGENT = agent
+    return agent[1:]
 
 
 def _push_trial(job: _Trial) -> tuple[bool, bool]:
@@ -212,6 +214,8 @@ def _push_trial(job: _Trial) -> tuple[bool, bool]:
     push = Push(body, np.radians(job.angle_deg), job.magnitude, c.duration, onset)
     horizon = onset + c.duration + c.stay_up
     seed = trial_seed(c.seed, job.direction_index, job.trial)
+    if c.controller == "random":  # its draws seeded by the trial, wherever the trial runs
+        controller = make_controller("random", env, seed)
     survived = run_trial(env, controller, push, horizon, seed)
     return survived, bool(env.is_diverged)
 
@@ -322,9 +326,11 @@ def evaluate_region(
             for d, m in points
             for t in range(config.trials)
         ]
-        outcomes = run_jobs(_push_trial, jobs, config.workers, config.ray)
-        for _ in points:
-            trials = [next(outcomes) for _ in range(config.trials)]
+        outcomes = iter(run_jobs(_push_trial, jobs, config.workers, config.ray))
+        per_point = [[next(outcomes) for _ in range(config.trials)] for _ in points]
+        for _ in outcomes:  # the pool ends as a finished one (nothing is left)
+            pass
+        for trials in per_point:
             yield (
                 sum(survived for survived, _ in trials) / config.trials,
                 sum(diverged for _, diverged in trials),
