@@ -220,8 +220,11 @@ class AssistedWalk(HumanWalk):
                 return obs, info
             obs, info = self._reset_walk(None, options)  # over before the device came on
         if self.skip_idle:
+            person = ", ".join(f"{k} {v:.3g}" for k, v in sorted(self.params.items()))
             raise FallsafeError(
-                f"the device did not switch on ('{self.switch}') in {IDLE_WALKS} walks"
+                f"the device did not switch on ('{self.switch}') in {IDLE_WALKS} walks: "
+                f"the walks ended first (falls: {self.fall_time is not None}); the walking "
+                f"policy cannot walk this person ({person})"
             )
         return obs, info
 
