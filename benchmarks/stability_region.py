@@ -98,7 +98,10 @@ def main() -> None:
             f"per trial {per_trial * 1e3:.0f} ms against Ray's {overhead['per_task_s'] * 1e3:.1f}"
             f" ms per task: the overhead is {overhead['per_task_s'] / per_trial:.1%} of a trial."
             f" A round has at most {max(jobs)} trials (directions x trials), so workers beyond"
-            " that number sit idle; more directions or trials per point widen each round"
+            " that number sit idle; more directions or trials per point widen each round."
+            " The expected speed-ups are upper bounds: trials differ in length (a fall ends"
+            " one early) and a round waits for its slowest, and a cluster of several"
+            " machines adds its network's round trip to the per-task overhead"
         )
     out["region"] = {
         "directions_deg": region.directions_deg,

@@ -145,13 +145,13 @@ def test_every_trial_is_a_job_and_the_directions_search_in_rounds(monkeypatch):
     from fallsafe.evaluate import region
 
     batches = []
-    real = region.run_jobs
+    real = region.JobRunner.map
 
-    def counting(fn, jobs, workers, ray):
+    def counting(self, fn, jobs):
         batches.append(len(jobs))
-        return real(fn, jobs, workers, ray)
+        return real(self, fn, jobs)
 
-    monkeypatch.setattr(region, "run_jobs", counting)
+    monkeypatch.setattr(region.JobRunner, "map", counting)
     result = evaluate_region(RegionConfig(**{**QUICK, "directions": 2, "trials": 3}, workers=1))
     # round one: the strongest push in both directions, every trial a job of its own
     assert batches[0] == 2 * 3

@@ -22,44 +22,76 @@ T = TypeVar("T")
 R = TypeVar("R")
 
 
+class JobRunner:
+    """One executor kept for several batches of jobs: a local process pool (started at the
+    first batch that needs one) or a Ray cluster. Workers live until `close()`, so what a
+    worker builds for one batch (an agent, a policy) serves the next.
+
+    workers: local processes (None: every core; 1: in this process, no pool).
+    ray_address: 'local' starts a private Ray cluster on this machine; 'auto' joins the
+    cluster already running here (and fails if there is none); HOST:PORT joins that one.
+    """
+
+    def __init__(self, workers: int | None = None, ray_address: str | None = None):
+        self.ray_address = ray_address
+        self.workers = default_workers() if workers is None else workers
+        if not ray_address and not 1 <= self.workers <= MAX_WORKERS:
+            raise FallsafeError(f"workers {self.workers}: expected 1-{MAX_WORKERS}")
+        self._pool: ProcessPoolExecutor | None = None
+
+    def map(self, fn: Callable[[T], R], jobs: Sequence[T]) -> Iterator[R]:
+        """Yield fn(job) for each job, in order, as each completes in order."""
+        if self.ray_address:
+            yield from _run_ray(fn, jobs, self.ray_address)
+            return
+        if self.workers == 1 or (len(jobs) <= 1 and self._pool is None):
+            for job in jobs:
+                yield fn(job)
+            return
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(
+                self.workers, mp_context=_context(), initializer=_ignore_interrupts
+            )
+        try:
+            yield from self._pool.map(fn, jobs)
+        except GeneratorExit:
+            # The caller stopped reading: no new job starts; the running ones finish.
+            self.close(cancel=True)
+            raise
+        except BaseException:
+            # Ctrl-C or an error: stop the workers now rather than after their running jobs.
+            self.close(terminate=True)
+            raise
+
+    def close(self, cancel: bool = False, terminate: bool = False) -> None:
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        if terminate:
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.terminate()
+        pool.shutdown(wait=True, cancel_futures=cancel or terminate)
+
+    def __enter__(self) -> JobRunner:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        self.close(terminate=kind is not None)
+
+
 def run_jobs(
     fn: Callable[[T], R],
     jobs: Sequence[T],
     workers: int | None = None,
     ray_address: str | None = None,
 ) -> Iterator[R]:
-    """Yield fn(job) for each job, in order, as each completes in order.
-
-    workers: local processes (None: every core; 1: in this process, no pool).
-    ray_address: 'local' starts a private Ray cluster on this machine; 'auto' joins the
-    cluster already running here (and fails if there is none); HOST:PORT joins that one.
-    """
-    if ray_address:
-        yield from _run_ray(fn, jobs, ray_address)
-        return
-    workers = default_workers() if workers is None else workers
-    if not 1 <= workers <= MAX_WORKERS:
-        raise FallsafeError(f"workers {workers}: expected 1-{MAX_WORKERS}")
-    if workers == 1 or len(jobs) <= 1:
-        for job in jobs:
-            yield fn(job)
-        return
-    pool = ProcessPoolExecutor(
-        min(workers, len(jobs)), mp_context=_context(), initializer=_ignore_interrupts
-    )
+    """Yield fn(job) for each job, in order, as each completes in order, on a `JobRunner`
+    of its own (see there for `workers` and `ray_address`)."""
+    runner = JobRunner(workers, ray_address)
     try:
-        yield from pool.map(fn, jobs)
-    except GeneratorExit:
-        # The caller stopped reading: no new job starts; the running ones finish.
-        pool.shutdown(wait=True, cancel_futures=True)
-        raise
-    except BaseException:
-        # Ctrl-C or an error: stop the workers now rather than after their running jobs.
-        for process in list(getattr(pool, "_processes", {}).values()):
-            process.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
+        yield from runner.map(fn, jobs)
+    finally:
+        runner.close()
 
 
 def _ignore_interrupts() -> None:

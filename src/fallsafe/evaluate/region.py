@@ -23,7 +23,7 @@ import numpy as np
 
 from fallsafe.errors import FallsafeError
 from fallsafe.evaluate.config import RegionConfig
-from fallsafe.evaluate.executor import check_ray_address, run_jobs
+from fallsafe.evaluate.executor import JobRunner, check_ray_address
 from fallsafe.sim.push import Push
 from fallsafe.tasks.base import PushableEnv
 
@@ -326,7 +326,7 @@ def evaluate_region(
             for d, m in points
             for t in range(config.trials)
         ]
-        outcomes = iter(run_jobs(_push_trial, jobs, config.workers, config.ray))
+        outcomes = iter(runner.map(_push_trial, jobs))
         per_point = [[next(outcomes) for _ in range(config.trials)] for _ in points]
         for _ in outcomes:  # the pool ends as a finished one (nothing is left)
             pass
@@ -341,6 +341,8 @@ def evaluate_region(
     done = 0
     result = RegionResult(config, angles, [], [], 0.0, probe.total_mass)
     diverged = [0] * n
+    # One pool for every round: its workers keep their agent from round to round.
+    runner = JobRunner(config.workers, config.ray)
     try:
         if config.mode in ("bisect", "both"):
             # The directions' searches advance together: each round's trials, of every
@@ -386,7 +388,11 @@ def evaluate_region(
                     first_fail = int(np.argmin(ok)) if not ok.all() else len(ok)
                     result.max_force_N.append(float(mags[first_fail - 1]) if first_fail else 0.0)
                     result.saturated.append(bool(ok.all()))
+    except BaseException:
+        runner.close(terminate=True)
+        raise
     finally:
+        runner.close()
         global _AGENT
         _AGENT = None  # this process's agent, if the trials ran here
     result.diverged_trials = diverged
