@@ -197,3 +197,26 @@ def test_a_misshapen_checkpoint_state_is_refused_before_the_model_loads(tmp_path
     (folder / "state.json").write_text(json.dumps({**state, "iteration": 3, "curve": {}}))
     with pytest.raises(FallsafeError, match="curve = {}: Input should be a valid list"):
         load_checkpoint(folder, object, None)
+
+
+def test_a_manifest_names_the_code_each_part_of_a_resumed_run_ran_on(tmp_path, monkeypatch):
+    import json
+
+    from fallsafe.learn import run as run_module
+    from fallsafe.methods.falling.config import FallingConfig
+    from fallsafe.methods.falling.train import FallingTraining
+
+    tiny = dict(
+        updates_per_iteration=5, eval_every=2, checkpoint_every=2, dp_tuples=300,
+        eval_states=20,
+        planner={"theta2_points": 7, "r2_points": 2, "dr_points": 2, "state_points": 21},
+    )  # fmt: skip
+    monkeypatch.setattr(run_module, "versions", lambda: {"fallsafe": "first"})
+    FallingTraining(FallingConfig(iterations=2, **tiny), tmp_path, log=lambda _: None).run()
+    assert json.loads((tmp_path / "manifest.json").read_text())["versions"] == {"fallsafe": "first"}
+    monkeypatch.setattr(run_module, "versions", lambda: {"fallsafe": "second"})
+    FallingTraining(FallingConfig(iterations=4, **tiny), tmp_path, resume=True,
+                    log=lambda _: None).run()  # fmt: skip
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert manifest["versions"] == {"fallsafe": "first"}  # the code the run started on
+    assert manifest["versions_at_each_start"] == [{"fallsafe": "first"}, {"fallsafe": "second"}]

@@ -328,9 +328,13 @@ def read_manifest(folder: Path, method: str | None = None) -> dict[str, Any]:
     return data
 
 
-def write_manifest(folder: Path, manifest: dict[str, Any]) -> None:
-    """manifest.json: the run's `MANIFEST_KEYS`, what its method adds, and the versions."""
+def write_manifest(
+    folder: Path, manifest: dict[str, Any], code: dict[str, str] | None = None
+) -> None:
+    """manifest.json: the run's `MANIFEST_KEYS`, what its method adds, and the versions
+    of the code that ran it (`code`, as `versions()` read them when the run started;
+    default: now)."""
     missing = [key for key in MANIFEST_KEYS if key not in manifest]
     if missing:
         raise ValueError(f"manifest for '{folder}' lacks {', '.join(missing)}")
-    write_json(folder / "manifest.json", {**manifest, "versions": versions()})
+    write_json(folder / "manifest.json", {**manifest, "versions": code or versions()})

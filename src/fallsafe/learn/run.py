@@ -23,6 +23,7 @@ from fallsafe.learn.artifacts import (
     require_same_config,
     run_checkpoint,
     save_checkpoint,
+    versions,
     write_manifest,
 )
 from fallsafe.report.curve_plot import write_curve
@@ -56,6 +57,8 @@ class TrainingRun:
         self.resumed_at: list[int] = []  # iterations at which a killed run was resumed
         self.wall_before = 0.0
         self._start = time.perf_counter()
+        # The code that runs this (re)start: a resumed run may have run on several.
+        self.code = [versions()]
 
     def claim_folder(self, resume: bool) -> Path:
         """Check and lock the run folder; the checkpoint folder in it."""
@@ -79,6 +82,7 @@ class TrainingRun:
             "config": self.config.model_dump(mode="json"),
             "wall_time_s": self.wall_time(),
             "resumed_at": self.resumed_at,
+            "code": self.code,
             **extra,
         }
 
@@ -117,6 +121,7 @@ class TrainingRun:
         self.curve = list(state.get("curve", []))
         self.resumed_at = [*state.get("resumed_at", []), self.iteration]
         self.wall_before = float(state.get("wall_time_s", 0.0))
+        self.code = [*state.get("code", []), *self.code[-1:]]
 
     # --- the end --------------------------------------------------------------------------
     def write_results(self, title: str, **manifest: Any) -> dict[str, Any]:
@@ -132,5 +137,7 @@ class TrainingRun:
             "resumed_at_iterations": self.resumed_at,
             **manifest,
         }
-        write_manifest(self.out, full)
+        if len(self.code) > 1:  # resumed: the versions each part of the run ran on
+            full["versions_at_each_start"] = self.code
+        write_manifest(self.out, full, code=self.code[0])
         return full
