@@ -161,3 +161,31 @@ def test_spread_shrinks_the_ranges_toward_the_default_body():
     assert np.ptp(narrow) < 0.25 * np.ptp(full)
     with pytest.raises(FallsafeError, match="spread"):
         human.sample_shape(rng, "train", spread=1.5)
+
+
+def test_hidden_dynamics_draws_lie_in_their_ranges_and_widen_from_the_default():
+    rng = np.random.default_rng(0)
+    draws = [human.sample_dynamics(rng, "all") for _ in range(200)]
+    assert set(draws[0]) == {"joint_damping", "torque_limit", "pd_kp", "pd_kd", "sensor_delay"}
+    for name in draws[0]:
+        low = min(human.TRAIN_RANGES[name][0], human.TEST_RANGES[name][0])
+        high = max(human.TRAIN_RANGES[name][1], human.TEST_RANGES[name][1])
+        values = [d[name] for d in draws]
+        assert low <= min(values) and max(values) <= high
+        train_low, train_high = human.TRAIN_RANGES[name]
+        if (low, high) != (train_low, train_high):  # the span reaches past training's range
+            assert max(values) > train_high or min(values) < train_low
+    defaults = {p.name: p.default for p in human.PARAMETERS}
+    assert human.sample_dynamics(rng, "train", spread=0.0) == {k: defaults[k] for k in draws[0]}
+
+
+def test_a_walk_that_draws_dynamics_gives_each_episode_a_new_person():
+    from fallsafe.tasks.human_walk import HumanWalk
+
+    env = HumanWalk(dynamics_sampling="all", push_max=0.0)
+    env.reset(seed=0)
+    first = env.params
+    env.reset()
+    assert env.params["pd_kp"] != first["pd_kp"]
+    assert env.sensor.delay == pytest.approx(env.params["sensor_delay"])
+    assert env.params["height"] == first["height"]  # bodies are not drawn here

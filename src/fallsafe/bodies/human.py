@@ -240,6 +240,29 @@ def sample_shape(
     }
 
 
+def sample_dynamics(
+    rng: np.random.Generator, ranges: str = "train", spread: float = 1.0
+) -> dict[str, float]:
+    """Hidden dynamics of one person (damping, torque limit, PD gains, sensing delay),
+    each uniform on its range: 'train', or 'all' (from the lower of the training and
+    testing ranges' low ends to the higher of their high ends), shrunk toward the default
+    by `spread` as `sample_shape` does."""
+    if ranges not in ("train", "all"):
+        raise FallsafeError(f"dynamics ranges '{ranges}': expected 'train' or 'all'")
+    if not 0.0 <= spread <= 1.0:
+        raise FallsafeError(f"spread {spread}: expected within [0, 1]")
+    defaults = {p.name: p.default for p in PARAMETERS}
+    out = {}
+    for name, (low, high) in TRAIN_RANGES.items():
+        if name in OBSERVABLE:
+            continue
+        if ranges == "all":
+            low, high = min(low, TEST_RANGES[name][0]), max(high, TEST_RANGES[name][1])
+        d = defaults[name]
+        out[name] = float(rng.uniform(d + spread * (low - d), d + spread * (high - d)))
+    return out
+
+
 def sample_people(n: int = 15, seed: int = 0, split: str = "train") -> list[dict[str, float]]:
     """Observable figures of `n` people drawn from `split`'s ranges."""
     rng = np.random.default_rng(seed)

@@ -15,6 +15,7 @@ from pydantic import BaseModel
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 
+from fallsafe.errors import FallsafeError
 from fallsafe.learn.artifacts import save_model
 from fallsafe.learn.ppo import PPOSettings, new_ppo
 from fallsafe.learn.run import TrainingRun
@@ -147,12 +148,16 @@ class PPORun(TrainingRun):
             return model
         self.env = self.make_env(c.seed)
         self.on_new_model()
-        return new_ppo(
+        model = new_ppo(
             self.env,
             PPOSettings.of(c),
             c.seed,
             self.tensorboard_log if self.tensorboard else None,
         )
+        if getattr(c, "init_policy", None):
+            start_from(model, c.init_policy)
+            self.log(f"starting from the weights of {c.init_policy}")
+        return model
 
     def run(self) -> dict[str, Any]:
         torch.set_num_threads(1)
@@ -179,6 +184,29 @@ class PPORun(TrainingRun):
         )
         self.env.close()
         return manifest
+
+
+def start_from(model: PPO, source: str | Path) -> None:
+    """Give `model` the policy and value weights of `source`: a run folder (its policy.zip,
+    else its last checkpoint), a policy file, or a shipped policy's name."""
+    from fallsafe.policies import folder_of
+
+    path = folder_of(source)
+    for candidate in (path, path / "policy.zip", path / "checkpoint" / "model.zip"):
+        if candidate.is_file():
+            break
+    else:
+        raise FallsafeError(
+            f"init_policy '{source}': no policy.zip or checkpoint/model.zip to start from"
+        )
+    try:
+        model.set_parameters(str(candidate), exact_match=True, device="cpu")
+    except (RuntimeError, ValueError, KeyError) as err:
+        first = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise FallsafeError(
+            f"init_policy '{source}': its weights do not fit this run's policy (same "
+            f"observation, action and net expected): {first}"
+        ) from None
 
 
 def _mean(rows: list[dict[str, Any]], key: str) -> float | None:

@@ -104,17 +104,24 @@ class HumanWalk(PushableEnv):
         survival: str = "steady",
         joint_strength: str = "uniform",
         body_spread: float = 1.0,
+        dynamics_sampling: str = "none",
         init_noise: float = 0.02,
         render_mode: str | None = None,
     ):
         """`body_sampling`: 'none' keeps `params`' body; 'train' or 'test' draws the
         observable figures of a new person (`human.sample_shape`, ranges shrunk toward
-        the default body by `body_spread`) at every reset. `push_sector_deg`: the range of
+        the default body by `body_spread`) at every reset. `dynamics_sampling`: 'none'
+        keeps `params`' hidden dynamics; 'train' or 'all' draws them too at every reset
+        (`human.sample_dynamics`, shrunk alike). `push_sector_deg`: the range of
         training pushes' directions. `device`: the human wears the hip exoskeleton
         (`fallsafe.bodies.exo`), its motors idle unless a subclass drives them."""
         if body_sampling not in ("none", "train", "test"):
             raise FallsafeError(
                 f"body_sampling '{body_sampling}': expected 'none', 'train' or 'test'"
+            )
+        if dynamics_sampling not in ("none", "train", "all"):
+            raise FallsafeError(
+                f"dynamics_sampling '{dynamics_sampling}': expected 'none', 'train' or 'all'"
             )
         if not 0 <= push_min <= push_max < float("inf"):
             raise FallsafeError(
@@ -131,6 +138,7 @@ class HumanWalk(PushableEnv):
         self.random_phase = random_phase
         self.body_sampling = body_sampling
         self.body_spread = float(body_spread)  # see human.sample_shape
+        self.dynamics_sampling = dynamics_sampling
         self.extended_observation = extended_observation
         self.straight = bool(straight)
         lo, hi = (float(a) for a in push_sector_deg)
@@ -231,9 +239,16 @@ class HumanWalk(PushableEnv):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         options = dict(options or {})
         gym.Env.reset(self, seed=seed)
-        if self.body_sampling != "none" and "params" not in options:
-            shape = human.sample_shape(self.np_random, self.body_sampling, self.body_spread)
-            options["params"] = {**self.params, **shape}
+        if "params" not in options:
+            drawn = {}
+            if self.body_sampling != "none":
+                drawn |= human.sample_shape(self.np_random, self.body_sampling, self.body_spread)
+            if self.dynamics_sampling != "none":
+                drawn |= human.sample_dynamics(
+                    self.np_random, self.dynamics_sampling, self.body_spread
+                )
+            if drawn:
+                options["params"] = {**self.params, **drawn}
         if "pushes" not in options:
             options["pushes"] = self._training_push() if self.push_max > 0 else []
         self.phase0 = float(self.np_random.uniform()) if self.random_phase else 0.0

@@ -143,3 +143,22 @@ def test_drawn_bodies_widen_from_the_default_body(tmp_path):
         row["body_spread"] for row in json.loads((tmp_path / "run" / "curve.json").read_text())
     ]
     assert spreads == sorted(spreads) and 0.0 < spreads[-1] < 1.0
+
+
+def test_a_run_can_start_from_another_runs_policy_and_draw_hidden_dynamics(tmp_path):
+    small = dict(n_envs=2, n_steps=256, minibatch=256, epochs=1, body_sampling_from=0,
+                 body_widening_steps=0, default_body_envs=0)  # fmt: skip
+    first = tmp_path / "first"
+    WalkingTraining(WalkingConfig(total_steps=512, **small), first, log=lambda _: None,
+                    tensorboard=False).run()  # fmt: skip
+    lines = []
+    config = WalkingConfig(total_steps=512, init_policy=str(first), dynamics_sampling="all",
+                           **small)  # fmt: skip
+    run = WalkingTraining(config, tmp_path / "second", log=lines.append, tensorboard=False)
+    manifest = run.run()
+    assert f"starting from the weights of {first}" in lines
+    assert manifest["task_kwargs"]["dynamics_sampling"] == "all"
+    assert {env.params["pd_kp"] for env in run.env.envs} != {625.0}  # drawn, not the default
+    with pytest.raises(FallsafeError, match="no policy.zip"):
+        bad = WalkingConfig(total_steps=512, init_policy=str(tmp_path), **small)
+        WalkingTraining(bad, tmp_path / "third", log=lambda _: None, tensorboard=False).run()

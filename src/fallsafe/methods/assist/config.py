@@ -59,6 +59,16 @@ class WalkingConfig(BaseModel):
     default_body_envs: int = Field(
         4, ge=0, description="envs that keep the default body once bodies are drawn"
     )
+    dynamics_sampling: Literal["none", "train", "all"] = Field(
+        "none",
+        description="with the drawn bodies, draw hidden dynamics too: 'train' ranges, or "
+        "'all' (training and testing ranges' span), widening alike",
+    )
+    init_policy: str | None = Field(
+        None,
+        description="a walking run (or shipped name) whose weights start this run, "
+        "same observation and action",
+    )
     threads: int | None = Field(None, ge=1, description="physics threads [cores]")
     seed: int = Field(0, ge=0, lt=2**32, description="seed")
     checkpoint_every: int = Field(10, ge=1, description="iterations between checkpoints")

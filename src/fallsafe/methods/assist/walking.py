@@ -33,6 +33,7 @@ def task_kwargs(config: WalkingConfig, sample_bodies: bool) -> dict[str, Any]:
         "episode_seconds": config.episode_seconds,
         "push_max": config.push_max,
         "body_sampling": "train" if sample_bodies else "none",
+        "dynamics_sampling": config.dynamics_sampling if sample_bodies else "none",
         "extended_observation": config.extended_observation,
         "straight": config.straight,
         "joint_strength": config.joint_strength,
@@ -132,7 +133,9 @@ class WalkingTraining(PPORun):
         `default_body_envs` of them keep the default body, whose feet lie outside the
         training range."""
         keep = self.config.default_body_envs
-        self.env.set_attr("body_sampling", "train", indices=range(keep, self.config.n_envs))
+        drawn = range(keep, self.config.n_envs)
+        self.env.set_attr("body_sampling", "train", indices=drawn)
+        self.env.set_attr("dynamics_sampling", self.config.dynamics_sampling, indices=drawn)
         self._widen_bodies(self.bodies_from)
 
     def _widen_bodies(self, steps: int) -> None:
