@@ -11,6 +11,7 @@ grid's, spread over every worker there is.
 
 from __future__ import annotations
 
+import json
 import time
 import uuid
 from collections.abc import Callable, Iterator
@@ -65,7 +66,6 @@ def make_controller(name: str, env: PushableEnv, seed: int = 0):
         high = np.where(np.isfinite(space.high), space.high, 1.0)
         return RandomController(low, high, seed)
     from fallsafe import policies
-    from fallsafe.learn.artifacts import read_manifest
     from fallsafe.learn.policy import load_policy
 
     if policies.is_shipped(name) and not Path(name).exists():
@@ -77,15 +77,21 @@ def make_controller(name: str, env: PushableEnv, seed: int = 0):
             )
         return policies.load(name)
     folder = Path(name)
-    if (folder / "manifest.json").is_file() and _is_transfer(read_manifest(folder)):
+    if _is_transfer(folder):
         from fallsafe.methods.transfer.policy import TransferPolicy
 
         return TransferPolicy.load(name)[0]  # acts on observations with mu appended
     return load_policy(name)
 
 
-def _is_transfer(manifest: dict[str, Any]) -> bool:
-    return str(manifest.get("method", "")).startswith("transfer")
+def _is_transfer(folder: Path) -> bool:
+    """Whether `folder` holds a transfer run (its manifest's method; load_policy names any
+    other manifest's problems)."""
+    try:
+        manifest = json.loads((folder / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(manifest, dict) and str(manifest.get("method", "")).startswith("transfer")
 
 
 def default_controller(env: PushableEnv):
