@@ -300,7 +300,7 @@ class AssistedWalk(HumanWalk):
         d = self.data
         rot = d.xmat[self.pelvis].reshape(3, 3)
         omega = rot @ d.qvel[3:6]  # the free joint's angular velocity is local
-        v_error = self._heading() @ d.qvel[0:3] - [self.gait.speed, 0.0, 0.0]
+        v_error = self._heading_now @ d.qvel[0:3] - [self.gait.speed, 0.0, 0.0]  # observe()'s
         w = REWARD_WEIGHTS
         reward = (
             walk

@@ -346,13 +346,6 @@ class HumanWalk(PushableEnv):
         # The human's servos come first; a worn device's motors follow them.
         self.data.ctrl[: len(target)] = np.clip(target, *self.ranges.T)
 
-    def _heading(self) -> np.ndarray:
-        """Rotation from world to the pelvis's heading frame (yaw only)."""
-        x = self.data.xmat[self.pelvis].reshape(3, 3)[:, 0]
-        yaw = np.arctan2(x[1], x[0])
-        c, s = np.cos(yaw), np.sin(yaw)
-        return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
-
     def _update_heading(self) -> None:
         """The pelvis's yaw and heading rotation now, kept for the rest of the step
         (reward_terms, the heading features, the gait record) instead of recomputed."""
