@@ -1,6 +1,7 @@
 """Files that are whole or absent: every result fallsafe writes goes through a temporary
 file beside its destination and is renamed over it only once complete, with the mode the
-umask gives (not the temporary file's 0600)."""
+umask gives (not the temporary file's 0600). `read_json` reads them back with one clear
+error."""
 
 from __future__ import annotations
 
@@ -36,6 +37,16 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
 def write_json(path: str | Path, data: Any) -> None:
     """`data` as indented JSON to `path`, atomically."""
     atomic_write_bytes(path, json.dumps(data, indent=2).encode())
+
+
+def read_json(path: str | Path, what: str) -> Any:
+    """The JSON in `path`; a missing or unreadable file is one FallsafeError naming `what`."""
+    from fallsafe.errors import FallsafeError
+
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise FallsafeError(f"{what}: cannot read '{path}' as JSON ({err})") from None
 
 
 def _umask() -> int:

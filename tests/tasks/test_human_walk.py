@@ -195,3 +195,32 @@ def test_human_strength_profile_scales_each_joint_type():
             assert limit == pytest.approx(150.0 * human.STRENGTH[human.joint_type(name)])
     with pytest.raises(FallsafeError, match="joint_strength"):
         HumanWalk(joint_strength="strong")
+
+
+def test_training_pushes_follow_a_given_boundary():
+    boundary = {"directions_deg": [0, 90, 180, 270], "max_force_N": [400, 200, 300, 100]}
+    env = HumanWalk(push_boundary=boundary, push_scale=(0.5, 1.5), push_sector_deg=(0, 360))
+    for seed in range(30):
+        env.reset(seed=seed)
+        (push,) = env.pushes
+        angle = np.degrees(push.direction) % 360.0
+        # the boundary's force in that direction, interpolated around the circle
+        edge = np.interp(angle, [0, 90, 180, 270, 360], [400, 200, 300, 100, 400])
+        assert 0.5 * edge - 1e-9 <= push.magnitude <= 1.5 * edge + 1e-9
+    env.reset(seed=0)
+    # a push toward 315 deg lies between 270 deg's 100 N and 0 deg's 400 N
+    env.push_sector_deg = (315.0, 315.0)
+    env.push_scale = (1.0, 1.0)
+    env.reset(seed=1)
+    assert env.pushes[0].magnitude == pytest.approx(250.0)
+
+
+def test_bad_push_boundaries_are_named():
+    with pytest.raises(FallsafeError, match="directions_deg"):
+        HumanWalk(push_boundary={"max_force_N": [1, 2, 3]})
+    with pytest.raises(FallsafeError, match="gap over 180"):
+        HumanWalk(push_boundary={"directions_deg": [0, 45, 90], "max_force_N": [1, 2, 3]})
+    with pytest.raises(FallsafeError, match="forces"):
+        HumanWalk(push_boundary={"directions_deg": [0, 120, 240], "max_force_N": [1, -2, 3]})
+    with pytest.raises(FallsafeError, match="push_scale"):
+        HumanWalk(push_scale=(1.2, 0.8))

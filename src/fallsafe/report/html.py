@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from fallsafe.errors import FallsafeError
+from fallsafe.files import read_json
 from fallsafe.policies import CARDS, folder_of, metric_rows
 
 #: larger videos are linked by their path, not embedded
@@ -70,10 +71,7 @@ window.addEventListener("load", () => {
 
 
 def _read_json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise FallsafeError(f"report: cannot read '{path}' as JSON ({err})") from None
+    return read_json(path, "report")
 
 
 def _png_uri(data: bytes) -> str:

@@ -39,12 +39,15 @@ With `survival='upright'` not having fallen is enough.
 Early termination (the task's fall): the pelvis below 0.6 of its standing height or
 tilted past 60 degrees. Training pushes: one per episode at a random time, magnitude
 uniform in [push_min, push_max] N (0-800 by default), direction uniform in [-90, 90] deg, 50 ms on
-the pelvis.
+the pelvis. With `push_boundary` (a stability region's directions and largest survived
+forces) the magnitude is instead that boundary's force in the drawn direction, linearly
+interpolated around the circle, times a factor uniform in `push_scale`: training pushes
+sit where the walker's own recovery is marginal.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import gymnasium as gym
 import mujoco
@@ -100,6 +103,8 @@ class HumanWalk(PushableEnv):
         extended_observation: bool = False,
         straight: bool = False,
         push_sector_deg: tuple[float, float] = (-90.0, 90.0),
+        push_boundary: Mapping[str, Sequence[float]] | None = None,
+        push_scale: tuple[float, float] = (0.8, 1.3),
         device: exo.ExoOptions | None = None,
         survival: str = "steady",
         joint_strength: str = "uniform",
@@ -147,6 +152,11 @@ class HumanWalk(PushableEnv):
                 f"push_sector_deg {list(push_sector_deg)}: expected finite [from, to], from <= to"
             )
         self.push_sector_deg = (lo, hi)
+        self.push_boundary = None if push_boundary is None else boundary_table(push_boundary)
+        lo, hi = (float(a) for a in push_scale)
+        if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 <= lo <= hi):
+            raise FallsafeError(f"push_scale {list(push_scale)}: expected 0 <= from <= to")
+        self.push_scale = (lo, hi)
         self.device = device
         if survival not in ("steady", "upright"):
             raise FallsafeError(f"survival '{survival}': expected 'steady' or 'upright'")
@@ -302,11 +312,18 @@ class HumanWalk(PushableEnv):
     def _training_push(self) -> list[Push]:
         dt = self.model.opt.timestep
         onset = self.np_random.uniform(1.0, self.episode_seconds - 1.0)
+        direction = float(self.np_random.uniform(*self.push_sector_deg))
+        if self.push_boundary is None:
+            magnitude = float(self.np_random.uniform(self.push_min, self.push_max))
+        else:
+            angles, forces = self.push_boundary
+            edge = np.interp(direction % 360.0, angles, forces)
+            magnitude = float(edge * self.np_random.uniform(*self.push_scale))
         return [
             Push(
                 human.PELVIS,
-                direction=float(np.radians(self.np_random.uniform(*self.push_sector_deg))),
-                magnitude=float(self.np_random.uniform(self.push_min, self.push_max)),
+                direction=float(np.radians(direction)),
+                magnitude=magnitude,
                 duration=PUSH_DURATION,
                 onset=round(onset / dt) * dt,
             )
@@ -424,3 +441,36 @@ class HumanWalk(PushableEnv):
 
     def reward(self) -> float:
         return float(sum(WEIGHTS[k] * v for k, v in self.reward_terms().items()))
+
+
+def boundary_table(region: Mapping[str, Sequence[float]]) -> tuple[np.ndarray, np.ndarray]:
+    """A closed region's boundary (its `directions_deg` and `max_force_N`, as region.json
+    holds them) as angles in [0, 360] and forces, wrapped so that `np.interp` reads it
+    around the whole circle."""
+    try:
+        angles = np.asarray(region["directions_deg"], dtype=float) % 360.0
+        forces = np.asarray(region["max_force_N"], dtype=float)
+    except (KeyError, TypeError, ValueError) as err:
+        raise FallsafeError(
+            f"push_boundary: expected a region with 'directions_deg' and 'max_force_N' ({err})"
+        ) from None
+    if angles.ndim != 1 or angles.shape != forces.shape or len(angles) < 3:
+        raise FallsafeError(
+            "push_boundary: expected 3 or more directions with one force each, "
+            f"got {angles.shape} directions and {forces.shape} forces"
+        )
+    if not (np.all(np.isfinite(forces)) and np.all(forces >= 0.0)):
+        raise FallsafeError(f"push_boundary: forces {forces.tolist()}: expected finite, >= 0")
+    order = np.argsort(angles)
+    angles, forces = angles[order], forces[order]
+    if len(np.unique(angles)) != len(angles):
+        raise FallsafeError(f"push_boundary: directions {angles.tolist()} repeat")
+    if np.diff(angles).max(initial=0.0) > 180.0 or angles[0] + 360.0 - angles[-1] > 180.0:
+        raise FallsafeError(
+            f"push_boundary: directions {angles.tolist()} leave a gap over 180 deg: "
+            "expected a region around the whole circle"
+        )
+    return (
+        np.concatenate([[angles[-1] - 360.0], angles, [angles[0] + 360.0]]),
+        np.concatenate([[forces[-1]], forces, [forces[0]]]),
+    )

@@ -1,5 +1,6 @@
 import json
 
+import numpy as np
 import pytest
 
 from fallsafe.errors import FallsafeError
@@ -52,3 +53,33 @@ def test_bad_settings_are_refused():
         RecoveryConfig(torque_limit=float("nan"))
     with pytest.raises(ValueError, match="net"):
         RecoveryConfig(net=[0])
+
+
+def test_training_pushes_come_from_the_human_alones_region(tmp_path):
+    region = {"directions_deg": [0, 120, 240], "max_force_N": [600.0, 300.0, 450.0]}
+    gait = tmp_path / "gait.json"
+    gait.write_text(json.dumps({"seconds": 20.0, "region": region}))
+    config = _config(push_boundary=str(gait), push_scale=(0.9, 1.1))
+    training = RecoveryTraining(config, tmp_path / "run", log=lambda _: None)
+    kwargs = training.task_kwargs()
+    assert kwargs["push_boundary"] == region and kwargs["push_scale"] == [0.9, 1.1]
+    env = training.make_env(seed=0)
+    env.reset()
+    for copy in env.envs:
+        (push,) = copy.pushes
+        angle = np.degrees(push.direction) % 360.0
+        edge = np.interp(angle, [0, 120, 240, 360], [600.0, 300.0, 450.0, 600.0])
+        assert 0.9 * edge - 1e-9 <= push.magnitude <= 1.1 * edge + 1e-9
+    env.close()
+
+
+def test_a_bad_push_boundary_file_is_named(tmp_path):
+    bad = tmp_path / "region.json"
+    bad.write_text("{not json")
+    with pytest.raises(FallsafeError, match="push_boundary region: cannot read"):
+        RecoveryTraining(_config(push_boundary=str(bad)), tmp_path / "a").task_kwargs()
+    bad.write_text(json.dumps({"area_N2": 3.0}))
+    with pytest.raises(FallsafeError, match="expected a region.json"):
+        RecoveryTraining(_config(push_boundary=str(bad)), tmp_path / "b").task_kwargs()
+    with pytest.raises(ValueError, match="push_scale"):
+        RecoveryConfig(push_scale=(1.5, 1.0))

@@ -142,6 +142,15 @@ class RecoveryConfig(BaseModel):
     predictor: str | None = Field(None, description="predictor folder, for switch=predictor")
     push_max: float = Field(1500.0, gt=0, le=1e5, description="largest training push, N")
     push_min: float = Field(0.0, ge=0, le=1e5, description="smallest training push, N")
+    push_boundary: str | None = Field(
+        None,
+        description="a region.json (or gait.json) of the human alone: training pushes take "
+        "its largest survived force in their direction times a factor in push_scale "
+        "(push_min and push_max then unused)",
+    )
+    push_scale: tuple[float, float] = Field(
+        (0.8, 1.3), description="factors of the push_boundary force, from and to"
+    )
     episode_seconds: float = Field(4.0, gt=2.0, le=60.0, description="episode length, s")
     skip_idle: bool = Field(
         True, description="step the human alone while the device is off (AssistedWalk)"
@@ -166,6 +175,9 @@ class RecoveryConfig(BaseModel):
             raise ValueError("switch 'predictor' needs predictor: a fall predictor folder")
         if self.push_min > self.push_max:
             raise ValueError(f"push_min {self.push_min} N is above push_max {self.push_max} N")
+        lo, hi = self.push_scale
+        if not 0.0 <= lo <= hi <= 10.0:
+            raise ValueError(f"push_scale {list(self.push_scale)}: expected 0 <= from <= to <= 10")
         return self
 
     def design(self) -> dict[str, Any]:
