@@ -145,6 +145,24 @@ def test_drawn_bodies_widen_from_the_default_body(tmp_path):
     assert spreads == sorted(spreads) and 0.0 < spreads[-1] < 1.0
 
 
+def test_a_resumed_run_keeps_widening_from_where_it_stopped(tmp_path):
+    def config(steps: int) -> WalkingConfig:
+        return WalkingConfig(
+            total_steps=steps,
+            **dict(TINY, n_steps=64, body_sampling_from=0, body_sampling_survival=0.0),
+            body_widening_steps=2048,
+            checkpoint_every=1,
+        )
+
+    out = tmp_path / "run"
+    WalkingTraining(config(1024), out, log=lambda _: None, tensorboard=False).run()
+    run = WalkingTraining(config(1536), out, resume=True, log=lambda _: None, tensorboard=False)
+    run.run()
+    spreads = [row["body_spread"] for row in json.loads((out / "curve.json").read_text())]
+    # the first iteration after the resume draws bodies at 1024 steps' spread, not at 0
+    assert spreads == sorted(spreads) and spreads[2] == pytest.approx(1024 / 2048)
+
+
 def test_a_run_can_start_from_another_runs_policy_and_draw_hidden_dynamics(tmp_path):
     small = dict(n_envs=2, n_steps=256, minibatch=256, epochs=1, body_sampling_from=0,
                  body_widening_steps=0, default_body_envs=0)  # fmt: skip

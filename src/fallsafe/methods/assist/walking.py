@@ -102,13 +102,13 @@ class WalkingTraining(PPORun):
         self._widen_bodies(int(model.num_timesteps))
         if self.bodies_from is None and self.sample_bodies(model.num_timesteps):
             self.bodies_from = int(model.num_timesteps)
-            self._draw_bodies()
+            self._draw_bodies(self.bodies_from)
             self.log(f"from {model.num_timesteps} steps on, episodes draw new bodies")
 
     def on_new_model(self) -> None:
         if self.sample_bodies(0):
             self.bodies_from = 0
-            self._draw_bodies()
+            self._draw_bodies(0)
 
     def state_extra(self) -> dict[str, Any]:
         return {"bodies_from": self.bodies_from}
@@ -116,7 +116,7 @@ class WalkingTraining(PPORun):
     def restore(self, state: dict[str, Any]) -> None:
         self.bodies_from = state.get("bodies_from")
         if self.bodies_from is not None:
-            self._draw_bodies()
+            self._draw_bodies(int(state["num_timesteps"]))
 
     def metrics(self, last: list[dict[str, Any]]) -> dict[str, Any]:
         return {
@@ -128,15 +128,15 @@ class WalkingTraining(PPORun):
     def manifest_extra(self) -> dict[str, Any]:
         return {"bodies_from_step": self.bodies_from}
 
-    def _draw_bodies(self) -> None:
+    def _draw_bodies(self, steps: int) -> None:
         """The curriculum's switch: from now on most envs draw a new person every episode;
         `default_body_envs` of them keep the default body, whose feet lie outside the
-        training range."""
+        training range. The spread is the one at `steps` (a resumed run's, not 0)."""
         keep = self.config.default_body_envs
         drawn = range(keep, self.config.n_envs)
         self.env.set_attr("body_sampling", "train", indices=drawn)
         self.env.set_attr("dynamics_sampling", self.config.dynamics_sampling, indices=drawn)
-        self._widen_bodies(self.bodies_from)
+        self._widen_bodies(steps)
 
     def _widen_bodies(self, steps: int) -> None:
         """The drawn bodies' ranges grow from the default body to the full training ranges
