@@ -113,6 +113,19 @@ def test_hidden_parameters_reach_the_model():
     assert np.allclose(env.torque_limit, 130.0)
 
 
+def test_a_person_fills_what_params_leave_unnamed():
+    env = HumanWalk(person={"torque_limit": 120.0, "pd_kp": 550.0}, body_sampling="train")
+    env.reset(seed=0)
+    assert np.allclose(env.torque_limit, 120.0)  # drawn bodies keep the person's dynamics
+    assert np.allclose(env.model.actuator_gainprm[:, 0], 550.0)
+    env.reset(seed=1, options={"params": {"height": 1.6, "pd_kp": 700.0}})
+    assert np.allclose(env.torque_limit, 120.0)
+    assert np.allclose(env.model.actuator_gainprm[:, 0], 700.0)
+    assert HumanWalk().params["torque_limit"] == 150.0  # no person: the human's defaults
+    with pytest.raises(FallsafeError, match="torque_limit"):
+        HumanWalk(person={"torque_limit": 1e5})
+
+
 def test_bad_arguments_are_named():
     with pytest.raises(FallsafeError, match="body_sampling"):
         HumanWalk(body_sampling="everyone")

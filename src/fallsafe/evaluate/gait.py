@@ -358,17 +358,16 @@ def foot_placement(
 
 
 def observation_options(policy: str) -> dict[str, Any]:
-    """The task options a policy was trained with that shape its observation or its body
-    (from the manifest beside it, if any)."""
+    """The task options a policy was trained with that shape its observation or its body,
+    the person it walks among them (from the manifest beside it, if any)."""
     folder = Path(policy) if Path(policy).is_dir() else Path(policy).parent
     if not (folder / "manifest.json").is_file():
         return {}
     from fallsafe.learn.artifacts import read_manifest
 
     kwargs = read_manifest(folder).get("task_kwargs") or {}
-    return {
-        k: kwargs[k] for k in ("extended_observation", "straight", "joint_strength") if k in kwargs
-    }
+    shaping = ("extended_observation", "straight", "joint_strength", "person")
+    return {k: kwargs[k] for k in shaping if k in kwargs}
 
 
 def region_config(

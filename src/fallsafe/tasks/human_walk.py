@@ -103,6 +103,7 @@ class HumanWalk(PushableEnv):
         extended_observation: bool = False,
         straight: bool = False,
         push_sector_deg: tuple[float, float] = (-90.0, 90.0),
+        person: Mapping[str, float] | None = None,
         push_boundary: Mapping[str, Sequence[float]] | None = None,
         push_scale: tuple[float, float] = (0.8, 1.3),
         device: exo.ExoOptions | None = None,
@@ -118,7 +119,9 @@ class HumanWalk(PushableEnv):
         the default body by `body_spread`) at every reset. `dynamics_sampling`: 'none'
         keeps `params`' hidden dynamics; 'train' or 'all' draws them too at every reset
         (`human.sample_dynamics`, shrunk alike). `push_sector_deg`: the range of
-        training pushes' directions. `device`: the human wears the hip exoskeleton
+        training pushes' directions. `person`: the parameter values (names of
+        `human.parameter_space()`) that the ones left unnamed in `params` take, in place
+        of the human's defaults. `device`: the human wears the hip exoskeleton
         (`fallsafe.bodies.exo`), its motors idle unless a subclass drives them."""
         if body_sampling not in ("none", "train", "test"):
             raise FallsafeError(
@@ -166,7 +169,9 @@ class HumanWalk(PushableEnv):
         self.joint_strength = joint_strength
         self._gait_record: list[tuple[float, float, bool]] = []
         self.previous_action = np.zeros(len(human.JOINTS))
-        values = self.space.complete(params or {})
+        # The person whom every parameter set given here or at reset completes onto.
+        self.person = self.space.complete(person or {})
+        values = self.space.complete({**self.person, **(params or {})})
         super().__init__(frame_skip, "height:pelvis:0.3", values, init_noise, render_mode)
         n = len(human.JOINTS)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), dtype=np.float32)
@@ -179,10 +184,11 @@ class HumanWalk(PushableEnv):
         return self.space.get(name)
 
     def set_params(self, values: Mapping[str, float]) -> None:
-        """Unnamed parameters take the human's defaults (a 40 ms sensing delay among
-        them), not the bare model's. With `joint_strength='human'` each joint's torque
-        limit is its type's `human.STRENGTH` fraction of the torque_limit parameter."""
-        super().set_params(self.space.complete(values))
+        """Unnamed parameters take the person's values (`person`, else the human's
+        defaults: a 40 ms sensing delay among them), not the bare model's. With
+        `joint_strength='human'` each joint's torque limit is its type's `human.STRENGTH`
+        fraction of the torque_limit parameter."""
+        super().set_params(self.space.complete({**self.person, **values}))
         if self.joint_strength == "human":
             m = self.model
             for name in human.JOINTS:

@@ -180,3 +180,20 @@ def test_a_run_can_start_from_another_runs_policy_and_draw_hidden_dynamics(tmp_p
     with pytest.raises(FallsafeError, match="no policy.zip"):
         bad = WalkingConfig(total_steps=512, init_policy=str(tmp_path), **small)
         WalkingTraining(bad, tmp_path / "third", log=lambda _: None, tensorboard=False).run()
+
+
+def test_the_walked_person_reaches_the_tasks_that_load_the_walker(tmp_path):
+    from fallsafe.evaluate.gait import observation_options
+    from fallsafe.tasks.assisted_walk import AssistedWalk, load_human
+
+    config = WalkingConfig(total_steps=256, **dict(TINY, n_envs=2, n_steps=128, minibatch=256),
+                           person={"torque_limit": 120.0})  # fmt: skip
+    out = tmp_path / "run"
+    WalkingTraining(config, out, log=lambda _: None, tensorboard=False).run()
+    assert observation_options(str(out))["person"] == {"torque_limit": 120.0}
+    human, options = load_human(out)
+    worn = AssistedWalk(human=human, human_options=options, switch="off")
+    worn.reset(seed=0)
+    assert np.allclose(worn.torque_limit, 120.0)
+    with pytest.raises(ValueError, match="person: unknown parameter 'leg_mass'"):
+        WalkingConfig(person={"leg_mass": 3.0})

@@ -47,6 +47,11 @@ class WalkingConfig(BaseModel):
         pattern="^(uniform|human)$",
         description="every joint at the torque limit, or human.STRENGTH's profile",
     )
+    person: dict[str, float] = Field(
+        default_factory=dict,
+        description="the person walked: human parameters that differ from the default "
+        "body's (fallsafe.bodies.human, e.g. torque_limit), kept by drawn bodies",
+    )
     body_sampling_from: int | None = Field(
         5_000_000, ge=0, description="steps after which each episode draws a new person"
     )
@@ -72,6 +77,17 @@ class WalkingConfig(BaseModel):
     threads: int | None = Field(None, ge=1, description="physics threads [cores]")
     seed: int = Field(0, ge=0, lt=2**32, description="seed")
     checkpoint_every: int = Field(10, ge=1, description="iterations between checkpoints")
+
+    @model_validator(mode="after")
+    def _known_person(self) -> WalkingConfig:
+        from fallsafe.bodies import human
+        from fallsafe.errors import FallsafeError
+
+        try:
+            human.parameter_space().complete(self.person)
+        except FallsafeError as err:
+            raise ValueError(f"person: {err}") from None
+        return self
 
 
 class PredictorConfig(BaseModel):

@@ -37,6 +37,7 @@ def task_kwargs(config: WalkingConfig, sample_bodies: bool) -> dict[str, Any]:
         "extended_observation": config.extended_observation,
         "straight": config.straight,
         "joint_strength": config.joint_strength,
+        **({"person": dict(config.person)} if config.person else {}),
     }
 
 
