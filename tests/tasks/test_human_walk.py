@@ -186,8 +186,11 @@ def test_a_walk_after_a_small_push_is_steady():
     from fallsafe.policies import shipped
     from fallsafe.sim.push import Push
 
+    from fallsafe.evaluate.gait import observation_options
+
     policy = load_policy(shipped("walking/human"))
-    env = HumanWalk(push_max=0.0, random_phase=False, init_noise=0.0)
+    options = observation_options(str(shipped("walking/human")))
+    env = HumanWalk(push_max=0.0, random_phase=False, init_noise=0.0, **options)
     obs, _ = env.reset(seed=0, options={"pushes": [Push("pelvis", 0.0, 50.0, 0.05, 1.5)]})
     while env.data.time < 5.0:
         obs, _, fallen, _, _ = env.step(policy.act(obs))

@@ -6,8 +6,10 @@ from fallsafe.tasks.human_walk import HumanWalk
 
 
 def test_shipped_walking_policy_walks_where_tracking_the_reference_alone_falls():
-    env = HumanWalk(push_max=0.0, random_phase=False, init_noise=0.0)
-    policy = make_controller(str(shipped("walking/human")), env)
+    folder = str(shipped("walking/human"))
+    options = gait.observation_options(folder)  # the person and observation it was trained on
+    env = HumanWalk(push_max=0.0, random_phase=False, init_noise=0.0, **options)
+    policy = make_controller(folder, env)
     walked = gait.walk(env, policy, seconds=5.0)
     assert walked.fall_time is None
     assert walked.com[-1, 0] - walked.com[0, 0] > 2.0  # forward, at over 0.4 m/s
