@@ -182,10 +182,31 @@ def card(name: str) -> str:
     versions = data.get("versions") or {}
     if versions:
         lines.append("- versions: " + ", ".join(f"{k} {v}" for k, v in versions.items()))
+    lines.append("")
+    init_file = policies.shipped(name) / "init_manifest.json"
+    if config.get("init_policy") and init_file.is_file():
+        # A fine-tuned policy: its starting weights come from a run of their own.
+        init = json.loads(init_file.read_text())
+        lines += [
+            "Its weights start from another run's (`init_policy`), whose manifest is "
+            "`init_manifest.json` here: save that run's settings below as `init.yaml` and "
+            "train it first,",
+            "",
+            "```bash",
+            f"fallsafe train {info['train']} --config init.yaml --out {config['init_policy']}",
+            "```",
+            "",
+            "```yaml",
+            yaml.safe_dump(init.get("config") or {}, sort_keys=False).rstrip(),
+            "```",
+            "",
+            f"({init.get('steps', 0):,} steps in {init.get('wall_time_s', 0) / 3600:.1f} h, "
+            f"resumed at iterations {init.get('resumed_at_iterations') or []}), then",
+            "",
+        ]
+    else:
+        lines += ["Reproduce it: save the settings below as `config.yaml`, then", ""]
     lines += [
-        "",
-        "Reproduce it: save the settings below as `config.yaml`, then",
-        "",
         "```bash",
         f"fallsafe train {info['train']} --config config.yaml --out runs/{fill['slug']}",
         "```",

@@ -116,7 +116,7 @@ class PredictorConfig(BaseModel):
         0.1, ge=0.0, lt=1.0, description="share of samples taken before the push"
     )
     horizon: float = Field(2.5, gt=0.2, le=20.0, description="s after the push to label a fall")
-    push_max: float = Field(1500.0, gt=0.0, le=1e5, description="largest push, N (50 ms)")
+    push_max: float = Field(800.0, gt=0.0, le=1e5, description="largest push, N (thesis 800)")
     bodies: Literal["default", "train"] = Field(
         "train", description="the default body only, or people drawn from the training ranges"
     )
@@ -156,7 +156,7 @@ class RecoveryConfig(BaseModel):
         description="push: the device acts from the push; predictor: from the predictor's firing",
     )
     predictor: str | None = Field(None, description="predictor folder, for switch=predictor")
-    push_max: float = Field(1500.0, gt=0, le=1e5, description="largest training push, N")
+    push_max: float = Field(800.0, gt=0, le=1e5, description="largest training push, N (thesis)")
     push_min: float = Field(0.0, ge=0, le=1e5, description="smallest training push, N")
     push_boundary: str | None = Field(
         None,
