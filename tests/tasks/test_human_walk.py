@@ -182,11 +182,10 @@ def test_steady_survival_needs_the_pre_push_speed_and_heading_back():
 
 
 def test_a_walk_after_a_small_push_is_steady():
+    from fallsafe.evaluate.gait import observation_options
     from fallsafe.learn.policy import load_policy
     from fallsafe.policies import shipped
     from fallsafe.sim.push import Push
-
-    from fallsafe.evaluate.gait import observation_options
 
     policy = load_policy(shipped("walking/human"))
     options = observation_options(str(shipped("walking/human")))

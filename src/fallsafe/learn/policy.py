@@ -14,14 +14,58 @@ ALGORITHMS = ("PPO", "TRPO", "SAC", "TD3", "A2C")
 
 
 class PolicyController:
-    """A deterministic SB3 policy."""
+    """A deterministic SB3 policy.
+
+    For an actor-critic MLP on vector observations with Gaussian actions (PPO, A2C, TRPO
+    as fallsafe trains them), `act` runs the actor's layers itself: the same operations
+    as SB3's `predict`, with the same result to the bit, without `predict`'s per-call
+    bookkeeping (switching every module to eval mode, checks, conversions), which took
+    most of the time of one prediction. Other policies go through `predict`."""
 
     def __init__(self, model):
         self.model = model
+        self._actor = _gaussian_mlp_actor(model.policy)
+        if self._actor is not None:
+            model.policy.set_training_mode(False)
+            space = model.policy.action_space
+            self._low, self._high, self._shape = space.low, space.high, space.shape
 
     def act(self, observation: np.ndarray) -> np.ndarray:
-        action, _ = self.model.predict(observation, deterministic=True)
-        return action
+        if self._actor is None:
+            action, _ = self.model.predict(observation, deterministic=True)
+            return action
+        import torch
+
+        x = torch.as_tensor(np.asarray(observation).reshape(1, -1)).float()
+        with torch.no_grad():
+            mean = self._actor(x)
+        return np.clip(mean.numpy().reshape(self._shape), self._low, self._high)
+
+
+def _gaussian_mlp_actor(policy):
+    """The actor's layers (features, MLP, action mean) when `predict` would return their
+    output clipped to the action bounds; None for any other policy."""
+    from gymnasium import spaces
+    from stable_baselines3.common.distributions import DiagGaussianDistribution
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    if not (
+        type(policy) is ActorCriticPolicy
+        and isinstance(policy.action_dist, DiagGaussianDistribution)
+        and isinstance(policy.observation_space, spaces.Box)
+        and len(policy.observation_space.shape) == 1
+        and isinstance(policy.action_space, spaces.Box)
+        and not policy.squash_output
+        and type(policy.pi_features_extractor) is FlattenExtractor
+    ):
+        return None
+
+    def actor(x):
+        features = policy.pi_features_extractor(x)
+        return policy.action_net(policy.mlp_extractor.forward_actor(features))
+
+    return actor
 
 
 def load_policy(path: str | Path) -> PolicyController:
