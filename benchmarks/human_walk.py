@@ -12,7 +12,9 @@ Then, if a policy is given (default: the shipped walking/human, if present), its
 manifest's samples and wall time and `fallsafe evaluate gait`'s figures against the
 targets: 20 s walked by the default and 10 sampled bodies, hip and knee correlation with
 the reference >= 0.9 (cycles from heel strike to heel strike, and by the policy's gait
-clock), foot-placement error < 4 cm, region >= 200 N forward and backward.
+clock), speed and step length within 15% of the reference's, foot-placement error < 4 cm,
+and a human-alone region that falls inside 0-800 N in 5 of 8 directions with no
+direction at the search's ceiling.
 
     python benchmarks/human_walk.py [--policy PATH] [--repeats 3] [--train-steps 16384]
 """
@@ -93,10 +95,15 @@ def targets(report: dict) -> dict:
             p["error_cm"] for p in report["foot_placement"]["pushes"] if p["error_cm"] is not None
         ]
         out["foot_placement_error_lt_4cm"] = bool(errors) and max(errors) < 4.0
+    if "spatiotemporal" in report:
+        own, ref = report["spatiotemporal"], report["reference_spatiotemporal"]
+        for key in ("speed_mps", "step_length_m"):
+            out[f"{key}_within_15pct_of_reference"] = abs(own[key] / ref[key] - 1) <= 0.15
     if "region" in report:
         r = report["region"]
-        forces = dict(zip(r["directions_deg"], r["max_force_N"], strict=True))
-        out["region_ge_200N_forward_and_backward"] = forces[0.0] >= 200 and forces[180.0] >= 200
+        inside = sum(f < 800.0 for f in r["max_force_N"])
+        out["region_falls_inside_800N_in_5_of_8_directions"] = inside >= 5
+        out["region_no_direction_at_ceiling"] = not any(r["saturated_at_max"])
     return out
 
 

@@ -47,6 +47,9 @@ from fallsafe.tasks.human_walk import PUSH_DURATION, HumanWalk
 SAMPLES = 51
 CURVE_JOINTS = ("left_hip_flexion", "left_knee")
 MIN_AIR = 0.2  # s in the air before a contact counts as a heel strike
+# s between one foot's strike and the other's for a step: a trailing foot's scuff
+# just after the leading foot lands is not one (a step of a walk takes about 0.5 s)
+MIN_STEP = 0.2
 
 
 @dataclass
@@ -287,7 +290,13 @@ def spatiotemporal(record: Walk, skip_seconds: float = 2.0) -> dict[str, float]:
 def _steps(record: Walk, skip: int = 1) -> list[dict[str, float]]:
     """Every step: the COM state at mid-swing relative to the stance foot, and where the
     swing foot lands relative to it (forward, m)."""
-    strikes = sorted((int(i), f) for f in (0, 1) for i in record.heel_strikes(f))[skip:]
+    strikes = []
+    for index, foot in sorted((int(i), f) for f in (0, 1) for i in record.heel_strikes(f)):
+        if strikes and strikes[-1][1] != foot:
+            if record.time[index] - record.time[strikes[-1][0]] < MIN_STEP:
+                continue
+        strikes.append((index, foot))
+    strikes = strikes[skip:]
     steps = []
     for (a, stance), (b, swing) in zip(strikes[:-1], strikes[1:], strict=True):
         if stance == swing:
