@@ -112,10 +112,10 @@ def test_foot_placement_model_recovers_a_linear_law():
         gait.fit_foot_placement(steps[:3])
 
 
-def test_a_trailing_foot_touching_down_just_after_the_other_lands_is_no_step():
+def test_a_touchdown_too_short_to_stand_on_is_no_step():
     """Each foot lands 0.6 m ahead of the other; the right foot, in the air from phase
-    0.88, touches down at 0.1 (0.1 s after the left's strike) before its real step at 0.5:
-    that touchdown is a heel strike of its own, but no step."""
+    0.88, touches down for 0.04 s at 0.1, behind the left foot, before its real step at
+    0.5: no heel strike, and no step of -0.6 m."""
     record = _synthetic_walk(speed=1.2)
     phase, t = record.phase, record.time
     record.contact[:, 1] = (((phase - 0.5) % 1.0) < 0.38 - 1e-9) | (
@@ -123,7 +123,7 @@ def test_a_trailing_foot_touching_down_just_after_the_other_lands_is_no_step():
     )
     record.feet[:, 0, 0] = 1.2 * np.floor(t + 1e-9)
     record.feet[:, 1, 0] = 1.2 * (np.floor(t - 0.5 + 1e-9) + 0.5)
-    assert np.any(np.isclose(t[record.heel_strikes(1)] % 1.0, 0.1))  # the touchdown
+    assert np.allclose(t[record.heel_strikes(1)] % 1.0, 0.5)
     steps = gait._steps(record)
     assert len(steps) >= 10
     assert all(s["placement"] == pytest.approx(0.6, abs=0.05) for s in steps)

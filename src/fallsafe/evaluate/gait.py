@@ -47,9 +47,9 @@ from fallsafe.tasks.human_walk import PUSH_DURATION, HumanWalk
 SAMPLES = 51
 CURVE_JOINTS = ("left_hip_flexion", "left_knee")
 MIN_AIR = 0.2  # s in the air before a contact counts as a heel strike
-# s between one foot's strike and the other's for a step: a trailing foot's scuff
-# just after the leading foot lands is not one (a step of a walk takes about 0.5 s)
-MIN_STEP = 0.2
+# s on the floor after it: a swing foot's brief touchdown (one 20 ms step after a push)
+# is no heel strike (a walk's stance lasts about 0.6 s)
+MIN_STANCE = 0.1
 
 
 @dataclass
@@ -74,12 +74,14 @@ class Walk:
         return self.fall_time if self.fall_time is not None else float(self.time[-1])
 
     def heel_strikes(self, foot: int) -> np.ndarray:
-        """Indices of the foot's heel strikes."""
+        """Indices of the foot's heel strikes: touchdowns after `MIN_AIR` s in the air
+        that stay on the floor for `MIN_STANCE` s (or until the record ends)."""
         on = self.contact[:, foot]
+        stance = round(MIN_STANCE / self.dt)
         air = 0
         strikes = []
         for i, c in enumerate(on):
-            if c and air * self.dt >= MIN_AIR:
+            if c and air * self.dt >= MIN_AIR and on[i : i + stance].all():
                 strikes.append(i)
             air = 0 if c else air + 1
         return np.array(strikes, dtype=int)
@@ -290,13 +292,7 @@ def spatiotemporal(record: Walk, skip_seconds: float = 2.0) -> dict[str, float]:
 def _steps(record: Walk, skip: int = 1) -> list[dict[str, float]]:
     """Every step: the COM state at mid-swing relative to the stance foot, and where the
     swing foot lands relative to it (forward, m)."""
-    strikes = []
-    for index, foot in sorted((int(i), f) for f in (0, 1) for i in record.heel_strikes(f)):
-        if strikes and strikes[-1][1] != foot:
-            if record.time[index] - record.time[strikes[-1][0]] < MIN_STEP:
-                continue
-        strikes.append((index, foot))
-    strikes = strikes[skip:]
+    strikes = sorted((int(i), f) for f in (0, 1) for i in record.heel_strikes(f))[skip:]
     steps = []
     for (a, stance), (b, swing) in zip(strikes[:-1], strikes[1:], strict=True):
         if stance == swing:
