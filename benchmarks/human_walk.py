@@ -98,7 +98,7 @@ def targets(report: dict) -> dict:
     if "spatiotemporal" in report:
         own, ref = report["spatiotemporal"], report["reference_spatiotemporal"]
         for key in ("speed_mps", "step_length_m"):
-            out[f"{key}_within_15pct_of_reference"] = abs(own[key] / ref[key] - 1) <= 0.15
+            out[f"{key}_within_15pct_of_reference"] = bool(abs(own[key] / ref[key] - 1) <= 0.15)
     if "region" in report:
         r = report["region"]
         inside = sum(f < 800.0 for f in r["max_force_N"])
