@@ -11,9 +11,9 @@ or reuses given folders, then measures
 - with `--timing`, the region with the device for pushes at 10, 30, 60 and 90% of the
   left swing (thesis: largest at 30%, smallest at 90%), and the pelvis speed over five
   cycles around one push at each timing;
-- with `--torques`, the human's hip torques over the gait cycle of the push (50 pushes of
-  200-800 N at 30%), human alone against human with the device, and the device's own
-  torque against its limit;
+- with `--torques`, the human's hip torques over the gait cycle of the push and the next
+  (50 pushes of 200-800 N at 30%), human alone against human with the device, and the
+  device's own torque against its limit;
 - with `--designs`, the six designs (sensors {imu, encoders, both} x actuation {2d, 3d}),
   each with its own predictor (`--design-samples`) and recovery policy
   (`--design-steps`), regions side by side (thesis: 3D above 2D in every direction, IMU

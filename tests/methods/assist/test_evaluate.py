@@ -50,7 +50,7 @@ def test_hip_torques_over_the_cycle_and_the_device_within_its_limit(device):
     policy, predictor = device
     out = hip_torques(policy, predictor, trials=2)
     for name in ("alone", "with_device", "device"):
-        assert len(out[name]["left"]["mean_Nm"]) == SAMPLES
+        assert len(out[name]["left"]["mean_Nm"]) == 2 * SAMPLES  # the push's cycle and the next
     assert out["device_within_limit"] and out["device_torque_limit_Nm"] == 30.0
 
 

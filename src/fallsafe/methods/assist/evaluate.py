@@ -183,11 +183,14 @@ def hip_torques(
     magnitudes: tuple[float, float] = (200.0, 800.0),
     swing_fraction: float = 0.3,
     seed: int = 0,
+    cycles: int = 2,
 ) -> dict[str, Any]:
-    """The human's hip flexion torques over the gait cycle in which the push lands (by the
-    gait clock, `SAMPLES` points), human alone against human with the device, and the
-    device's own torque: mean and 3-sigma bands over `trials` pushes at `swing_fraction`
-    of the left swing, magnitude uniform in `magnitudes` N, direction uniform."""
+    """The human's hip flexion torques over `cycles` gait cycles from the start of the one
+    in which the push lands (by the gait clock, `SAMPLES` points a cycle), human alone
+    against human with the device, and the device's own torque: mean and 3-sigma bands
+    over `trials` pushes at `swing_fraction` of the left swing, magnitude uniform in
+    `magnitudes` N, direction uniform. The cycle after the push's is where the predictor
+    has fired (it fires a few hundred ms after the push)."""
     from fallsafe.evaluate.gait import SAMPLES
     from fallsafe.evaluate.region import push_onset
     from fallsafe.sim.push import Push
@@ -196,7 +199,8 @@ def hip_torques(
     config = human_region_config(None, swing_fraction, 1, 1)
     rng = np.random.default_rng(seed)
     period = alone.gait.period
-    out: dict[str, Any] = {"trials": trials, "magnitudes_N": list(magnitudes)}
+    out: dict[str, Any] = {"trials": trials, "magnitudes_N": list(magnitudes), "cycles": cycles}
+    points = SAMPLES * cycles
     curves: dict[str, list[np.ndarray]] = {"alone": [], "with_device": [], "device": []}
     limit = worn.device_torque_limit
     peak = 0.0
@@ -215,10 +219,10 @@ def hip_torques(
                 torque = getattr(e, "last_torque", np.zeros(0))
                 return (*e.data.qfrc_actuator[hips], *torque[:2])
 
-            rows = np.array(_roll(env, controller, push, start + period, record))
-            grid = start + period * np.arange(SAMPLES) / SAMPLES
+            rows = np.array(_roll(env, controller, push, start + cycles * period, record))
+            grid = start + period * np.arange(points) / SAMPLES
             inside = grid <= rows[-1, 0] + 1e-9
-            sample = np.full((SAMPLES, rows.shape[1] - 1), np.nan)
+            sample = np.full((points, rows.shape[1] - 1), np.nan)
             for k in range(rows.shape[1] - 1):
                 sample[inside, k] = np.interp(grid[inside], rows[:, 0], rows[:, k + 1])
             curves[name].append(sample[:, :2])
