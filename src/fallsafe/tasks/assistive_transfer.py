@@ -44,7 +44,7 @@ class AssistiveTransfer(AssistedWalk):
         sensors: str = "state",
         switch: str = "push",
         skip_idle: bool = True,
-        push_max: float = 1500.0,
+        push_max: float = 800.0,
         episode_seconds: float = 4.0,
         **kwargs: Any,
     ):
