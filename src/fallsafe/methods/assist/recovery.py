@@ -72,6 +72,8 @@ def read_boundary(path: str) -> dict[str, list[float]]:
     from fallsafe.tasks.human_walk import boundary_table
 
     data = read_json(path, "push_boundary region")
+    if not isinstance(data, dict):
+        data = {}  # not a results object: refused below
     region = data if "max_force_N" in data else data.get("region")
     if not isinstance(region, dict):
         raise FallsafeError(
