@@ -45,13 +45,15 @@ REGION = {
 
 
 def people_walk(people: list[dict]) -> list[dict]:
-    """Whether each person, wearing the idle device, walks 20 s unpushed under the walking
-    policy (the condition for reporting any device result on them)."""
-    from fallsafe.tasks.assisted_walk import AssistedWalk
+    """Whether each person, wearing the idle device, walks 20 s unpushed under the task's
+    walking policy (the condition for reporting any device result on them)."""
+    from fallsafe.tasks.assistive_transfer import AssistiveTransfer
 
     rows = []
     for k, person in enumerate(people):
-        env = AssistedWalk(switch="off", push_max=0.0, episode_seconds=20.0, params=person)
+        env = AssistiveTransfer(
+            switch="off", skip_idle=False, push_max=0.0, episode_seconds=20.0, params=person
+        )
         env.reset(seed=k)
         fell = False
         while True:
@@ -62,29 +64,84 @@ def people_walk(people: list[dict]) -> list[dict]:
     return rows
 
 
-def people_regions(folders: dict[str, list[str]], people: list[dict], trials: int) -> dict:
-    """Each method's stability region on each test person, per seed; the mean area."""
-    from fallsafe.evaluate import RegionConfig, evaluate_region
+def check_people(settings: dict, seeds: int) -> dict:
+    """Whether every person of the study walks 20 s unpushed, before any training: each
+    seed's training and validation people (D) and the testing people. A testing person who
+    falls stops the benchmark (no device result on them); D's fallers are named (training
+    tries up to 20 walks to reach each push, and stops naming a person it cannot walk)."""
+    from fallsafe.methods.transfer.envs import EnvironmentSet
+    from fallsafe.tasks.assistive_transfer import AssistiveTransfer
 
+    space = AssistiveTransfer.parameter_space()
+    groups = {}
+    for seed in range(seeds):
+        d = EnvironmentSet.draw(
+            space, settings["n_train_envs"], settings["n_validation_envs"], seed
+        )
+        groups[f"seed {seed} D"] = d.train + d.validation
+    groups["testing"] = d.testing(settings["test_envs"])
     out = {}
+    for name, people in groups.items():
+        out[name] = people_walk(people)
+        falls = [r for r in out[name] if not r["walked_20s"]]
+        who = ", ".join(
+            f"person {r['person']} ({people[r['person']]['height']:.2f} m, "
+            f"{people[r['person']]['mass']:.0f} kg) falls at {r['seconds']:.1f} s"
+            for r in falls
+        )  # fmt: skip
+        print(f"{name}: {len(people) - len(falls)} of {len(people)} walk 20 s"
+              + (f"; {who}" if falls else ""), flush=True)  # fmt: skip
+        if falls and name == "testing":
+            raise SystemExit(f"the walking policy cannot walk testing {who}: no device result")
+    return out
+
+
+def cached_region(config, path: Path) -> dict:
+    """The region `config` describes, read from `path` when it holds one measured under the
+    same settings, else measured and written there (so a killed benchmark resumes)."""
+    from fallsafe.evaluate import evaluate_region
+    from fallsafe.files import write_json
+
+    settings = json.loads(json.dumps(config.model_dump()))
+    if path.exists():
+        saved = json.loads(path.read_text())
+        if saved.get("config") == settings:
+            return saved
+    result = evaluate_region(config).to_json()
+    write_json(path, result)
+    return result
+
+
+def people_regions(
+    folders: dict[str, list[str]], people: list[dict], trials: int, cache: Path
+) -> dict:
+    """Each test person's stability region with the idle device (zero torques) and with
+    each method's policy, per seed; the mean areas. Each region is kept under `cache`."""
+    from fallsafe.evaluate import RegionConfig
+
+    def area(controller: str, observed: list[str], k: int, name: str) -> float:
+        config = RegionConfig(
+            **REGION, controller=controller, trials=trials,
+            task_kwargs={"observed": observed, "params": people[k]},
+        )  # fmt: skip
+        return cached_region(config, cache / f"{name}-person{k}.json")["area_N2"]
+
+    idle = [area("zero", [], k, "idle") for k in range(len(people))]
+    out = {"idle": {"area_N2_per_person": idle, "mean_area_N2": float(np.mean(idle))}}
+    print(f"idle device: mean region {out['idle']['mean_area_N2']:.0f} N^2", flush=True)
     for method in METHODS:
         areas = []  # [seed][person]
         for folder in folders[method]:
-            manifest = json.loads((Path(folder) / "manifest.json").read_text())
-            row = []
-            for person in people:
-                config = RegionConfig(
-                    **REGION, controller=folder, trials=trials,
-                    task_kwargs={"observed": manifest["observed"], "params": person},
-                )  # fmt: skip
-                row.append(evaluate_region(config).area_N2)
-            areas.append(row)
+            observed = json.loads((Path(folder) / "manifest.json").read_text())["observed"]
+            name = Path(folder).name
+            areas.append([area(folder, observed, k, name) for k in range(len(people))])
         per_person = np.mean(areas, axis=0)
         out[method] = {
             "area_N2_per_seed_and_person": areas,
             "mean_area_N2_per_person": per_person.tolist(),
             "mean_area_N2": float(np.mean(areas)),
             "std_over_seeds_N2": float(np.std(np.mean(areas, axis=1))),
+            "over_idle": float(np.mean(areas) / np.mean(idle)) if np.mean(idle) else None,
         }
         print(f"{method}: mean region {out[method]['mean_area_N2']:.0f} N^2", flush=True)
     out["protocol"] = {**REGION, "trials": trials}
@@ -162,8 +219,11 @@ def main() -> None:
         metrics=["test_mean_return"],
     )
     start = time.perf_counter()
+    if args.task == "assistive":
+        checked_people = check_people(sweep.settings, args.seeds)
     # the budget is in the folder's name: a run at another budget is another run
-    table_of_runs = run_sweep(sweep, args.root / f"{args.task}-{steps // 1000}k", args.jobs)
+    sweep_root = args.root / f"{args.task}-{steps // 1000}k"
+    table_of_runs = run_sweep(sweep, sweep_root, args.jobs)
     folders = {}
     manifests = []
     for (label, own), row in zip(labelled, table_of_runs["runs"], strict=True):
@@ -211,10 +271,10 @@ def main() -> None:
     }
     if args.task == "assistive":
         people = manifests[0]["environments"]["testing"]
-        result["people_walk_20s"] = people_walk(people)
-        if not all(p["walked_20s"] for p in result["people_walk_20s"]):
-            raise SystemExit("a test person does not walk 20 s unpushed: no device result")
-        result["regions"] = people_regions(folders, people, args.region_trials)
+        result["people_walk_20s"] = checked_people
+        result["regions"] = people_regions(
+            folders, people, args.region_trials, sweep_root / "regions"
+        )
         area = {m: result["regions"][m]["mean_area_N2"] for m in METHODS}
         result["region_eap_over_dr"] = area["eap"] / area["dr"] if area["dr"] else None
         result["region_eap_over_up"] = area["eap"] / area["up"] if area["up"] else None

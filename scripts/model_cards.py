@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 import yaml
@@ -105,6 +106,15 @@ FAMILIES: dict[str, dict[str, str]] = {
     },
 }
 
+#: what a policy does, where it differs from its family's
+WHAT = {
+    "walking/people": "The human walking policy for chapter 5's people (thesis 5.4): the "
+    "shipped `walking/human` fine-tuned on people drawn from the training and testing "
+    "ranges together, body figures and hidden dynamics (joint damping, torque limit, PD "
+    "gains, sensing delay) alike. `fallsafe/AssistiveTransfer-v0` walks its people with "
+    "it; the chapter-4 person's walker stays `walking/human`.",
+}
+
 #: metrics that a card shows, per family (dotted keys into the manifest's metrics)
 SHOWN = {
     "balance": ["region.area_N2", "mean_thesis_return_last_5", "success_rate_last_5"],
@@ -158,7 +168,7 @@ def card(name: str) -> str:
         "",
         "## What it does",
         "",
-        info["what"],
+        WHAT.get(name, info["what"]),
         "",
         "## Task and settings",
         "",
@@ -184,7 +194,15 @@ def card(name: str) -> str:
         lines.append("- versions: " + ", ".join(f"{k} {v}" for k, v in versions.items()))
     lines.append("")
     init_file = policies.shipped(name) / "init_manifest.json"
-    if config.get("init_policy") and init_file.is_file():
+    start = config.get("init_policy")
+    if start and policies.is_shipped(start) and not Path(start).exists():
+        lines += [
+            f"Its weights start from the shipped `{start}` (`init_policy`; its own card says "
+            "how it was trained and its manifest is `init_manifest.json` here); then save "
+            "the settings below as `config.yaml` and",
+            "",
+        ]
+    elif start and init_file.is_file():
         # A fine-tuned policy: its starting weights come from a run of their own.
         init = json.loads(init_file.read_text())
         lines += [

@@ -67,3 +67,31 @@ def test_a_restored_state_starts_with_the_device_on_and_the_same_kinematic_readi
 def test_an_unknown_observed_parameter_is_named():
     with pytest.raises(FallsafeError, match="unknown parameter 'bogus'"):
         AssistiveTransfer(observed=["bogus"])
+
+
+# A short, heavy person of the training ranges (seed 0's D, validation person 2).
+SHORT_AND_HEAVY = {
+    "mass": 67.5, "height": 1.436, "leg_length": 0.703, "foot_length": 0.226,
+    "joint_damping": 0.564, "torque_limit": 153.2, "pd_kp": 574.0, "pd_kd": 42.7,
+    "sensor_delay": 0.054,
+}  # fmt: skip
+
+
+def walked_seconds(env: AssistiveTransfer, limit: float) -> float:
+    """Seconds the person walks unpushed with the device idle, up to `limit`."""
+    env.reset(seed=0, options={"params": SHORT_AND_HEAVY})
+    while env.data.time < limit - 1e-9:
+        _, _, fell, _, _ = env.step(np.zeros(env.action_space.shape))
+        if fell:
+            break
+    return float(env.data.time)
+
+
+def test_the_default_walker_walks_a_person_the_chapter_4_walker_cannot():
+    from fallsafe.policies import shipped
+
+    idle = {"switch": "off", "skip_idle": False, "push_max": 0.0, "episode_seconds": 10.0}
+    people_walker = AssistiveTransfer(**idle)
+    chapter_4_walker = AssistiveTransfer(human_policy=shipped("walking/human"), **idle)
+    assert walked_seconds(people_walker, 6.0) == pytest.approx(6.0)
+    assert walked_seconds(chapter_4_walker, 6.0) < 3.0

@@ -7,8 +7,9 @@ It is `AssistedWalk` with chapter 5's design and the people as its parameters:
 - The person: the human's nine parameters (`human.parameter_space()`, a `PeopleSpace`):
   observable mu = mass, height, leg length, foot length; hidden nu = joint damping,
   maximum torque, PD gains, sensing delay; training and testing ranges as the thesis's.
-  The one walking policy (shipped `walking/human` by default) walks every person; it is
-  given their figures, as in training.
+  One walking policy walks every person, given their figures as in its training: by
+  default the shipped `walking/people`, trained on people drawn with their hidden
+  dynamics from the training and testing ranges together.
 - Observation: the device's 17-number state (`sensors='state'`, 3D device): angular
   velocity, orientation (roll, pitch, yaw), linear acceleration, four hip angles and
   four hip velocities, `sensor_delay` late; then the parameters `observed` (normalised
@@ -25,6 +26,7 @@ rollouts): the device on, the sensors' histories holding only that state's readi
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -35,11 +37,14 @@ from fallsafe.bodies import human
 from fallsafe.params import ParameterSpace
 from fallsafe.tasks.assisted_walk import AssistedWalk
 
+PEOPLE_WALKER = "walking/people"  # the shipped walker that walks the study's people
+
 
 class AssistiveTransfer(AssistedWalk):
     def __init__(
         self,
         observed: Sequence[str] | None = None,
+        human_policy: str | Path | None = None,
         actuation: str = "3d",
         sensors: str = "state",
         switch: str = "push",
@@ -48,8 +53,13 @@ class AssistiveTransfer(AssistedWalk):
         episode_seconds: float = 4.0,
         **kwargs: Any,
     ):
-        """`observed`: parameters appended to the observation, in that order. The rest
-        go to `AssistedWalk` (human_policy, torque_limit, sensor_delay, params, ...)."""
+        """`observed`: parameters appended to the observation, in that order.
+        `human_policy`: the walking policy (default: the shipped `walking/people`). The
+        rest go to `AssistedWalk` (human, torque_limit, sensor_delay, params, ...)."""
+        if human_policy is None and kwargs.get("human") is None:
+            from fallsafe.policies import shipped
+
+            human_policy = shipped(PEOPLE_WALKER)
         space = self.parameter_space()
         self._observed = [space.get(name).name for name in observed or []]
         self._param_obs = np.zeros(len(self._observed))
@@ -61,6 +71,7 @@ class AssistiveTransfer(AssistedWalk):
             skip_idle=skip_idle,
             push_max=push_max,
             episode_seconds=episode_seconds,
+            human_policy=human_policy,
             **kwargs,
         )
         size = self.observation_space.shape[0] + len(self._observed)
