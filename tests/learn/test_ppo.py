@@ -1,6 +1,7 @@
 import math
 
 import gymnasium as gym
+import numpy as np
 import pytest
 from pydantic import ValidationError
 from stable_baselines3.common.vec_env import DummyVecEnv
@@ -42,3 +43,15 @@ def test_the_model_has_the_settings():
               if hasattr(layer, "out_features")]  # fmt: skip
     assert widths == [8, 4]
     assert model.seed == 3
+
+
+def test_gsde_exploration_holds_its_noise_between_resamples():
+    env = DummyVecEnv([lambda: gym.make("Pendulum-v1")])
+    model = new_ppo(env, PPOSettings(n_steps=16, minibatch=8, use_sde=True, net=[8]), seed=0)
+    assert model.use_sde and model.policy.use_sde
+    obs = env.reset()
+    first = model.policy.predict(obs, deterministic=False)[0]
+    again = model.policy.predict(obs, deterministic=False)[0]
+    np.testing.assert_array_equal(first, again)  # the same state, the same noise
+    model.policy.reset_noise()
+    assert not np.array_equal(model.policy.predict(obs, deterministic=False)[0], first)

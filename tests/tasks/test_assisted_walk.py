@@ -164,3 +164,19 @@ def test_the_reward_is_never_negative_so_falling_never_pays(human):
         if fallen:
             break
     assert fallen and min(rewards) == 0.0 and max(rewards) > 3.0
+
+
+def test_action_repeat_holds_the_devices_torques_and_sums_the_held_steps_rewards(human):
+    held = _env(human, switch="always", action_repeat=5)
+    single = _env(human, switch="always")
+    held.reset(seed=3)
+    single.reset(seed=3)
+    action = np.array([0.7, -0.4])
+    for _ in range(4):
+        _, reward, *_ = held.step(action)
+        expected = sum(single.step(action)[1] for _ in range(5))
+        assert reward == pytest.approx(expected, rel=1e-12)
+        assert held.data.time == pytest.approx(single.data.time)
+        np.testing.assert_array_equal(held.data.qpos, single.data.qpos)
+    with pytest.raises(FallsafeError, match="action_repeat"):
+        _env(human, action_repeat=0)

@@ -28,6 +28,10 @@ _SETTINGS: dict[str, dict[str, Any]] = {
     "gae_lambda": {"gt": 0, "le": 1, "description": "GAE lambda"},
     "init_log_std": {"ge": -10, "le": 2, "description": "initial log std of the actions"},
     "net": {"min_length": 1, "description": "hidden layer widths (policy and value each)"},
+    "use_sde": {
+        "description": "generalised state-dependent exploration (gSDE): noise that is a "
+        "function of the state, so that it stays consistent over steps"
+    },
 }
 
 
@@ -55,6 +59,7 @@ class PPOSettings(BaseModel):
     gae_lambda: float = ppo_field("gae_lambda", 0.95)
     init_log_std: float = ppo_field("init_log_std", 0.0)
     net: LayerWidths = ppo_field("net", [64, 64])
+    use_sde: bool = ppo_field("use_sde", False)
 
     @classmethod
     def of(cls, config: BaseModel, **overrides: Any) -> PPOSettings:
@@ -79,6 +84,7 @@ def new_ppo(env: Any, settings: PPOSettings, seed: int, tensorboard_log: str | N
         n_epochs=settings.epochs,
         gamma=settings.gamma,
         gae_lambda=settings.gae_lambda,
+        use_sde=settings.use_sde,
         policy_kwargs={
             "net_arch": list(settings.net),
             "log_std_init": settings.init_log_std,

@@ -30,6 +30,8 @@ whatever the device does. The agent acting here is the device (thesis 4.3):
   step the agent sees is one where its torques act (training: the walk before the push
   would otherwise fill half of PPO's batch with actions that do nothing). The skipped
   steps' rewards are added to the step that led to them.
+- `action_repeat`: the device's controller runs every `action_repeat` control steps
+  (20 ms each), holding its torques in between; a step's reward is the held steps' sum.
 
 Episodes start at the reference's phase 0 (a left heel strike) unless `random_phase`: the
 human policy's steadiest start. Pushes, the fall and the gait clock are HumanWalk's, so
@@ -129,6 +131,7 @@ class AssistedWalk(HumanWalk):
         episode_seconds: float = 5.0,
         random_phase: bool = False,
         skip_idle: bool = False,
+        action_repeat: int = 1,
         **walk_kwargs: Any,
     ):
         """`human` (a controller with `act`) walks the person; without it `human_policy`
@@ -149,6 +152,9 @@ class AssistedWalk(HumanWalk):
         self.sensors = sensors
         self.device_torque_limit = float(torque_limit)
         self.switch = switch
+        if not 1 <= int(action_repeat) <= 50 or int(action_repeat) != action_repeat:
+            raise FallsafeError(f"action_repeat {action_repeat}: expected an integer in 1-50")
+        self.action_repeat = int(action_repeat)
         if skip_idle and switch == "off":
             raise FallsafeError("skip_idle with switch 'off': the device never acts")
         self.skip_idle = bool(skip_idle)
@@ -240,7 +246,12 @@ class AssistedWalk(HumanWalk):
         return super().reset(seed=seed, options=options)
 
     def step(self, action: np.ndarray):
-        obs, reward, terminated, truncated, info = super().step(action)
+        reward = 0.0
+        for _ in range(self.action_repeat):  # the device's action held, rewards summed
+            obs, r, terminated, truncated, info = super().step(action)
+            reward += r
+            if terminated or truncated:
+                break
         if self.skip_idle and not (terminated or truncated):
             obs, skipped, terminated, truncated, info = self._step_idle(obs, info)
             reward += skipped

@@ -171,6 +171,9 @@ class RecoveryConfig(BaseModel):
     skip_idle: bool = Field(
         True, description="step the human alone while the device is off (AssistedWalk)"
     )
+    action_repeat: int = Field(
+        1, ge=1, le=50, description="control steps (20 ms) the device holds each action"
+    )
     total_steps: int = Field(1_000_000, ge=1, description="environment steps (50 Hz)")
     n_envs: int = Field(8, ge=1, le=256, description="env copies stepped in one process")
     n_steps: int = ppo_field("n_steps", 256)
@@ -181,6 +184,7 @@ class RecoveryConfig(BaseModel):
     gae_lambda: float = ppo_field("gae_lambda", 0.95)
     init_log_std: float = ppo_field("init_log_std", -1.0)
     net: LayerWidths = ppo_field("net", [64, 64], "hidden layer widths (thesis 64 x 64)")
+    use_sde: bool = ppo_field("use_sde", False)
     threads: int | None = Field(1, ge=1, le=256, description="physics threads")
     seed: int = Field(0, ge=0, lt=2**31, description="seed")
     checkpoint_every: int = Field(10, ge=1, description="iterations between checkpoints")

@@ -40,6 +40,7 @@ class RecoveryTraining(PPORun):
             "push_min": c.push_min,
             "episode_seconds": c.episode_seconds,
             "skip_idle": c.skip_idle,
+            "action_repeat": c.action_repeat,
         }
         if c.predictor is not None:
             kwargs["predictor"] = c.predictor
