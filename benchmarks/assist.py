@@ -17,7 +17,10 @@ or reuses given folders, then measures
 - with `--designs`, the six designs (sensors {imu, encoders, both} x actuation {2d, 3d}),
   each with its own predictor (`--design-samples`) and recovery policy
   (`--design-steps`), regions side by side (thesis: 3D above 2D in every direction, IMU
-  above encoders, both best).
+  above encoders, both best);
+- with `--authority` (alone), what the device could do on the recovery policy's training
+  distribution: falls idle, with an oracle's torques, with the best open-loop torque
+  profile per push and per push direction, and with `--policy` (assist_authority.json).
 Writes benchmarks/results/assist.json (`human_alone.region`, `with_device.region`,
 `predictor.cv_accuracy`, `timing.<percent>.region`, `designs.<sensors>-<2d|3d>.region`)
 and assist_*.png, with the budget and wall time of every part.
@@ -126,6 +129,168 @@ def predictor_online(
     write("assist_predictor_online.json", result)
 
 
+#: open-loop torque profiles of the authority study: SEGMENTS pieces of SEGMENT_S seconds
+#: from the push, each hip's torque constant in each piece, zero after
+SEGMENTS, SEGMENT_S = 6, 0.1
+
+
+def device_authority(
+    policy: Path | None, episodes: int, evaluations: int, seconds: tuple[float, ...]
+) -> None:
+    """What the device could do, on the recovery policy's training distribution (the 2D
+    device on from the push; pushes 0.8-1.3 times the shipped walker's human-alone
+    boundary, every direction; `episodes` pushes, seeds 1000 on): falls with the device
+    idle for each episode length in `seconds`; then, at the longest, falls with (a) the
+    full torque in the sign of the human's own hip torques and against them (an oracle:
+    the device cannot sense those torques); (b) the best open-loop torque profile of each
+    falling episode (CMA-ES over SEGMENTS x SEGMENT_S s, both hips, at most
+    `evaluations` rollouts; an upper bound that knows the push); (c) one profile per
+    45-degree sector of push directions, optimised on that sector's falls (in sample: a
+    strategy that needs to sense only the push's direction); (d) the policy at
+    `policy`, if given. Writes benchmarks/results/assist_authority.json."""
+    import copy
+
+    import cma
+    import numpy as np
+    from _common import write
+
+    from fallsafe.learn.policy import load_policy
+    from fallsafe.methods.assist.recovery import read_boundary
+    from fallsafe.policies import shipped
+    from fallsafe.tasks.assisted_walk import AssistedWalk, load_human
+
+    start_clock = time.perf_counter()
+    human, options = load_human(None)
+    boundary = read_boundary(str(shipped("walking/human") / "gait.json"))
+
+    def episodes_of(length: float) -> list[tuple[AssistedWalk, np.ndarray]]:
+        """Each episode's task at the push's onset and its observation there (the human
+        policy left out of the copy: one controller serves every rollout)."""
+        env = AssistedWalk(
+            human=human, human_options=options, switch="push", episode_seconds=length,
+            push_boundary=boundary, push_scale=(0.8, 1.3), skip_idle=True,
+        )  # fmt: skip
+        starts = []
+        for k in range(episodes):
+            obs, _ = env.reset(seed=1000 + k)
+            env.human = None
+            starts.append((copy.deepcopy(env), obs))
+            env.human = human
+        return starts
+
+    def rollout(start: tuple[AssistedWalk, np.ndarray], act) -> tuple[bool, float]:
+        """(fell, seconds from the push) under `act(env, obs, seconds since the push)`."""
+        env, obs = copy.deepcopy(start[0]), start[1]
+        env.human = human
+        t0 = env.data.time
+        while True:
+            obs, _, fell, truncated, _ = env.step(act(env, obs, env.data.time - t0))
+            if fell or truncated:
+                return bool(fell), float(env.data.time - t0)
+
+    def profile(x: np.ndarray):
+        table = np.clip(x, -1.0, 1.0).reshape(SEGMENTS, -1)
+
+        def act(env, obs, t):
+            k = int(t / SEGMENT_S + 1e-9)
+            return table[k] if k < SEGMENTS else np.zeros(table.shape[1])
+
+        return act
+
+    def idle(env, obs, t):
+        return np.zeros(env.action_space.shape)
+
+    result: dict = {
+        "distribution": "2D device from the push; pushes 0.8-1.3 x walking/human's "
+        "human-alone boundary, every direction, 50 ms; episode seeds 1000 on",
+        "episodes": episodes,
+        "falls_idle": {},
+        "budget": {
+            "profile": f"{SEGMENTS} x {SEGMENT_S} s pieces, both hips, +-1 of the limit",
+            "cma_popsize": 10,
+            "evaluations_per_fall": evaluations,
+        },
+    }
+    for length in seconds:
+        starts = episodes_of(length)
+        outcomes = [rollout(s, idle) for s in starts]
+        result["falls_idle"][f"{length:g}s"] = sum(f for f, _ in outcomes)
+        print(f"{length:g} s episodes: {result['falls_idle'][f'{length:g}s']} falls idle")
+    falling = [s for s, (f, _) in zip(starts, outcomes, strict=True) if f]
+    length = f"{seconds[-1]:g}s"
+
+    m = starts[0][0].model  # the human's servo at each of the device's hinges
+    hinges = [m.joint(m.actuator_trnid[i, 0]).name for i in starts[0][0].motors]
+    servos = [m.actuator(f"{j.removeprefix('exo_')}_servo").id for j in hinges]
+
+    def booster(gain: float):
+        def act(env, obs, t):
+            return gain * np.sign(env.data.actuator_force[servos])
+
+        return act
+
+    result["falls_with_human_torque_sign"] = {
+        "helping": sum(rollout(s, booster(1.0))[0] for s in starts),
+        "opposing": sum(rollout(s, booster(-1.0))[0] for s in starts),
+    }
+    print(f"  full torque in the sign of the human's: {result['falls_with_human_torque_sign']}")
+    saved = 0
+    for k, start in enumerate(falling):
+        es = cma.CMAEvolutionStrategy(
+            np.zeros(SEGMENTS * 2), 0.6,
+            {"bounds": [-1, 1], "popsize": 10, "verbose": -9, "seed": k + 1},
+        )  # fmt: skip
+        used, found = 0, False
+        while used < evaluations and not found:
+            xs = es.ask()
+            runs = [rollout(start, profile(x)) for x in xs]
+            found = any(not f for f, _ in runs)
+            es.tell(xs, [-t if f else -100.0 for f, t in runs])
+            used += len(xs)
+        saved += found
+    result["open_loop_per_episode"] = {"falls": len(falling), "saved": saved}
+    print(f"  best open-loop profile per episode saves {saved} of {len(falling)}")
+    sectors: dict[int, list] = {}
+    for start in falling:
+        deg = float(np.degrees(start[0].pushes[0].direction)) % 360.0
+        sectors.setdefault(int(((deg + 22.5) % 360.0) // 45), []).append(start)
+    per_sector = {}
+    for sector, group in sorted(sectors.items()):
+
+        def cost(x, group=group):
+            runs = [rollout(s, profile(x)) for s in group]
+            return sum(f for f, _ in runs) - 0.01 * sum(t for _, t in runs)
+
+        es = cma.CMAEvolutionStrategy(
+            np.zeros(SEGMENTS * 2), 0.5,
+            {"bounds": [-1, 1], "popsize": 10, "verbose": -9, "seed": sector + 1},
+        )  # fmt: skip
+        left = len(group)
+        for _ in range(max(1, evaluations // 10)):
+            xs = es.ask()
+            costs = [cost(x) for x in xs]
+            es.tell(xs, costs)
+            left = min(left, min(int(np.ceil(c)) for c in costs))
+        per_sector[f"{45 * sector}"] = {"falls": len(group), "left": left}
+    result["open_loop_per_sector"] = {
+        "by_direction_deg": per_sector,
+        "saved": sum(v["falls"] - v["left"] for v in per_sector.values()),
+        "falls": len(falling),
+        "in_sample": True,
+    }
+    print(f"  one profile per sector saves {result['open_loop_per_sector']['saved']}")
+    if policy is not None:
+        controller = load_policy(str(policy))
+        result["policy"] = {
+            "folder": str(policy),
+            "falls": sum(rollout(s, lambda env, obs, t: controller.act(obs))[0] for s in starts),
+        }
+        print(f"  the policy: {result['policy']['falls']} falls")
+    result["episode_length_analysed"] = length
+    result["wall_time_s"] = time.perf_counter() - start_clock
+    write("assist_authority.json", result)
+
+
 def main() -> None:
     from _common import RESULTS, write
 
@@ -153,7 +318,20 @@ def main() -> None:
         help="only the predictor (--predictor, else the shipped one) as the device runs it: "
         "time of one prediction against scikit-learn's pipeline, and the confirm sweep",
     )
+    parser.add_argument(
+        "--authority",
+        action="store_true",
+        help="only what the device could do on the recovery training distribution: idle, "
+        "an oracle, open-loop profiles per episode and per direction, and --policy",
+    )
+    parser.add_argument("--authority-episodes", type=int, default=100)
+    parser.add_argument("--authority-evaluations", type=int, default=120)
     args = parser.parse_args()
+    if args.authority:
+        device_authority(
+            args.policy, args.authority_episodes, args.authority_evaluations, (4.0, 8.0)
+        )
+        return
     if args.predictor_online:
         predictor_online(args.predictor)
         return
