@@ -160,6 +160,7 @@ def device_authority(
     from fallsafe.tasks.assisted_walk import AssistedWalk, load_human
 
     start_clock = time.perf_counter()
+    controller = load_policy(str(policy)) if policy is not None else None  # bad input first
     human, options = load_human(None)
     boundary = read_boundary(str(shipped("walking/human") / "gait.json"))
 
@@ -279,8 +280,7 @@ def device_authority(
         "in_sample": True,
     }
     print(f"  one profile per sector saves {result['open_loop_per_sector']['saved']}")
-    if policy is not None:
-        controller = load_policy(str(policy))
+    if controller is not None:
         result["policy"] = {
             "folder": str(policy),
             "falls": sum(rollout(s, lambda env, obs, t: controller.act(obs))[0] for s in starts),
