@@ -50,7 +50,7 @@ class AssistiveTransfer(AssistedWalk):
         switch: str = "push",
         skip_idle: bool = True,
         push_max: float = 800.0,
-        episode_seconds: float = 4.0,
+        episode_seconds: float = 8.0,
         **kwargs: Any,
     ):
         """`observed`: parameters appended to the observation, in that order.

@@ -167,7 +167,12 @@ class RecoveryConfig(BaseModel):
     push_scale: tuple[float, float] = Field(
         (0.8, 1.3), description="factors of the push_boundary force, from and to"
     )
-    episode_seconds: float = Field(4.0, gt=2.0, le=60.0, description="episode length, s")
+    episode_seconds: float = Field(
+        8.0,
+        gt=2.0,
+        le=60.0,
+        description="episode length, s (8: 4 s episodes end before a third of the falls)",
+    )
     skip_idle: bool = Field(
         True, description="step the human alone while the device is off (AssistedWalk)"
     )
