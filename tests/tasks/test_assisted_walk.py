@@ -180,3 +180,18 @@ def test_action_repeat_holds_the_devices_torques_and_sums_the_held_steps_rewards
         np.testing.assert_array_equal(held.data.qpos, single.data.qpos)
     with pytest.raises(FallsafeError, match="action_repeat"):
         _env(human, action_repeat=0)
+
+
+def test_the_switch_clock_counts_from_the_push_that_switched_the_device_on(human):
+    env = _env(human, switch="push", switch_clock=True)
+    assert env.observation_space.shape == (11,)  # both-2d's 10 readings and the clock
+    obs, _ = env.reset(seed=0, options={"pushes": [Push("pelvis", 0.0, 100.0, 0.05, 0.5)]})
+    assert obs[-1] == 0.0
+    clock = []
+    for _ in range(60):
+        obs, *_ = env.step(np.zeros(2))
+        clock.append(obs[-1])
+    on = env.switched[0][0]
+    assert on == pytest.approx(0.5, abs=env.dt)
+    assert clock[-1] == pytest.approx(min(1.0, (env.data.time - on) / 2.0))
+    assert clock[0] == 0.0 and np.all(np.diff(clock) >= 0) and clock[-1] > 0.2

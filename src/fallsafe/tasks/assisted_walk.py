@@ -32,6 +32,8 @@ whatever the device does. The agent acting here is the device (thesis 4.3):
   steps' rewards are added to the step that led to them.
 - `action_repeat`: the device's controller runs every `action_repeat` control steps
   (20 ms each), holding its torques in between; a step's reward is the held steps' sum.
+- `switch_clock`: the observation ends with the seconds since the device switched on
+  (over 2 s, capped at 1; 0 while off), which the device's controller knows.
 
 Episodes start at the reference's phase 0 (a left heel strike) unless `random_phase`: the
 human policy's steadiest start. Pushes, the fall and the gait clock are HumanWalk's, so
@@ -64,6 +66,7 @@ OBSERVATION_SCALE = {
 }
 REWARD_WEIGHTS = {"pelvis_velocity": 2.0, "pelvis_angular_velocity": 1.2, "torque": 0.001}
 STEADY_SECONDS = 1.0
+CLOCK_SECONDS = 2.0  # switch_clock: the span of the device's clock input
 IDLE_WALKS = 20  # skip_idle: walks tried at reset before giving up on the device switching on
 SHIPPED_DESIGN = ("both", "2d")
 SHIPPED_PREDICTOR = "assist/both-2d"
@@ -132,6 +135,7 @@ class AssistedWalk(HumanWalk):
         random_phase: bool = False,
         skip_idle: bool = False,
         action_repeat: int = 1,
+        switch_clock: bool = False,
         **walk_kwargs: Any,
     ):
         """`human` (a controller with `act`) walks the person; without it `human_policy`
@@ -155,6 +159,7 @@ class AssistedWalk(HumanWalk):
         if not 1 <= int(action_repeat) <= 50 or int(action_repeat) != action_repeat:
             raise FallsafeError(f"action_repeat {action_repeat}: expected an integer in 1-50")
         self.action_repeat = int(action_repeat)
+        self.switch_clock = bool(switch_clock)
         if skip_idle and switch == "off":
             raise FallsafeError("skip_idle with switch 'off': the device never acts")
         self.skip_idle = bool(skip_idle)
@@ -194,7 +199,7 @@ class AssistedWalk(HumanWalk):
             **{**dict(human_options or {}), **walk_kwargs},
         )
         self.human_observation_space = self.observation_space
-        size = self.layout[list(self.layout)[-1]].stop
+        size = self.layout[list(self.layout)[-1]].stop + int(self.switch_clock)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (size,))
         hips = len(exo.actuated_joints(actuation))
         self.action_space = gym.spaces.Box(-1.0, 1.0, (hips,), dtype=np.float32)
@@ -279,8 +284,18 @@ class AssistedWalk(HumanWalk):
                 value = roll_pitch_yaw(value)
             parts.append(OBSERVATION_SCALE[name] * value)
         observation = np.concatenate(parts)
-        self._update_switch(observation)
+        self._update_switch(observation)  # the predictor reads the sensors only
+        if self.switch_clock:
+            observation = np.append(observation, self._clock())
         return observation
+
+    def _clock(self) -> float:
+        """Seconds since the device last switched on, over CLOCK_SECONDS and capped at 1;
+        0 while it is off."""
+        if not self.device_on:
+            return 0.0
+        since = max((t for t, on in self.switched if on), default=0.0)
+        return min(1.0, (float(self.data.time) - since) / CLOCK_SECONDS)
 
     def _update_switch(self, observation: np.ndarray) -> None:
         t = float(self.data.time)

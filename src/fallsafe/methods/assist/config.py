@@ -179,6 +179,9 @@ class RecoveryConfig(BaseModel):
     action_repeat: int = Field(
         1, ge=1, le=50, description="control steps (20 ms) the device holds each action"
     )
+    switch_clock: bool = Field(
+        False, description="observe the seconds since the device switched on (AssistedWalk)"
+    )
     total_steps: int = Field(1_000_000, ge=1, description="environment steps (50 Hz)")
     n_envs: int = Field(8, ge=1, le=256, description="env copies stepped in one process")
     n_steps: int = ppo_field("n_steps", 256)

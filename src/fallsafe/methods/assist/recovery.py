@@ -41,6 +41,7 @@ class RecoveryTraining(PPORun):
             "episode_seconds": c.episode_seconds,
             "skip_idle": c.skip_idle,
             "action_repeat": c.action_repeat,
+            "switch_clock": c.switch_clock,
         }
         if c.predictor is not None:
             kwargs["predictor"] = c.predictor
