@@ -102,3 +102,28 @@ def test_ray_auto_joins_only_a_running_cluster(capfd):
     assert exit_info.value.code == 2
     err = capfd.readouterr().err.strip().splitlines()
     assert err[-1] == "error: no Ray cluster running on this machine (--ray local starts one)"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_a_killed_command_leaves_no_worker_running(tmp_path, sig):
+    """SIGTERM or SIGKILL to the command alone (a scheduler's, `kill`): its pool's
+    workers end with it within seconds, rather than running their jobs to the end."""
+    command = [sys.executable, "-m", "fallsafe", "evaluate", "region", "--workers", "2"]
+    run = subprocess.Popen(
+        [*command, "--trials", "60", "--directions", "2", "--out", str(tmp_path / "r")],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    time.sleep(6.0)  # the workers are running trials by now
+    workers = subprocess.run(["pgrep", "-g", str(run.pid)], capture_output=True, text=True)
+    assert len(workers.stdout.split()) >= 3, workers.stdout  # the command and two workers
+    os.kill(run.pid, sig)
+    run.wait(timeout=60)
+    for _ in range(100):
+        left = subprocess.run(["pgrep", "-g", str(run.pid)], capture_output=True, text=True)
+        if not left.stdout.strip():
+            break
+        time.sleep(0.1)
+    assert not left.stdout.strip(), f"processes left: {left.stdout.split()}"

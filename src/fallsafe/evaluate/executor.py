@@ -7,16 +7,20 @@ seeded computation gives the same answer with any number of workers.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import signal
 import socket
 import sys
 import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, TypeVar
 
 from fallsafe.cores import MAX_WORKERS, default_workers
 from fallsafe.errors import FallsafeError
+
+WATCH_SECONDS = 0.5  # how often a worker checks that its command still runs
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -50,7 +54,10 @@ class JobRunner:
             return
         if self._pool is None:
             self._pool = ProcessPoolExecutor(
-                self.workers, mp_context=_context(), initializer=_ignore_interrupts
+                self.workers,
+                mp_context=_context(),
+                initializer=_worker_start,
+                initargs=(os.getpid(),),
             )
         try:
             yield from self._pool.map(fn, jobs)
@@ -94,9 +101,23 @@ def run_jobs(
         runner.close()
 
 
-def _ignore_interrupts() -> None:
-    """Workers leave Ctrl-C to the parent, which ends them: no traceback from each."""
+def _worker_start(command: int) -> None:
+    """Workers leave Ctrl-C to the parent, which ends them (no traceback from each), and
+    end once the command that started their pool is gone, so that a killed command
+    leaves no worker running (and writing) its jobs."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_end_with, args=(command,), daemon=True).start()
+
+
+def _end_with(command: int) -> None:
+    while True:
+        time.sleep(WATCH_SECONDS)
+        try:
+            os.kill(command, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except PermissionError:  # alive, and another user's: never ours to watch
+            return
 
 
 def _context():
