@@ -132,6 +132,8 @@ def predictor_online(
 #: open-loop torque profiles of the authority study: SEGMENTS pieces of SEGMENT_S seconds
 #: from the push, each hip's torque constant in each piece, zero after
 SEGMENTS, SEGMENT_S = 6, 0.1
+#: a recovery policy's task options that the authority study's episodes take from it
+POLICY_OPTIONS = ("action_repeat", "switch_clock")
 
 
 def device_authority(
@@ -155,6 +157,7 @@ def device_authority(
     from _common import write
 
     from fallsafe.learn.policy import load_policy
+    from fallsafe.methods.assist.evaluate import evaluation_kwargs
     from fallsafe.methods.assist.recovery import read_boundary
     from fallsafe.policies import shipped
     from fallsafe.tasks.assisted_walk import AssistedWalk, load_human
@@ -164,12 +167,13 @@ def device_authority(
     human, options = load_human(None)
     boundary = read_boundary(str(shipped("walking/human") / "gait.json"))
 
-    def episodes_of(length: float) -> list[tuple[AssistedWalk, np.ndarray]]:
+    def episodes_of(length: float, **kwargs) -> list[tuple[AssistedWalk, np.ndarray]]:
         """Each episode's task at the push's onset and its observation there (the human
-        policy left out of the copy: one controller serves every rollout)."""
+        policy left out of the copy: one controller serves every rollout); `kwargs` are
+        the controller's own task options (held actions, the switch clock)."""
         env = AssistedWalk(
             human=human, human_options=options, switch="push", episode_seconds=length,
-            push_boundary=boundary, push_scale=(0.8, 1.3), skip_idle=True,
+            push_boundary=boundary, push_scale=(0.8, 1.3), skip_idle=True, **kwargs,
         )  # fmt: skip
         starts = []
         for k in range(episodes):
@@ -281,9 +285,14 @@ def device_authority(
     }
     print(f"  one profile per sector saves {result['open_loop_per_sector']['saved']}")
     if controller is not None:
+        own = {k: v for k, v in evaluation_kwargs(policy).items() if k in POLICY_OPTIONS}
         result["policy"] = {
             "folder": str(policy),
-            "falls": sum(rollout(s, lambda env, obs, t: controller.act(obs))[0] for s in starts),
+            "task_options": own,
+            "falls": sum(
+                rollout(s, lambda env, obs, t: controller.act(obs))[0]
+                for s in episodes_of(seconds[-1], **own)
+            ),
         }
         print(f"  the policy: {result['policy']['falls']} falls")
     result["episode_length_analysed"] = length
