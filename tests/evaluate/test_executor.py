@@ -20,6 +20,17 @@ def test_results_come_back_in_job_order_with_any_number_of_workers():
     assert list(run_jobs(math.factorial, jobs, workers=2)) == [math.factorial(x) for x in jobs]
 
 
+def _long_region_command(tmp_path, **popen) -> subprocess.Popen:
+    """`fallsafe evaluate region` on 2 workers, each job about 40 s, in its own session."""
+    command = [sys.executable, "-m", "fallsafe", "evaluate", "region", "--workers", "2"]
+    return subprocess.Popen(
+        [*command, "--trials", "60", "--directions", "2", "--out", str(tmp_path / "r")],
+        stdout=subprocess.DEVNULL,
+        start_new_session=True,
+        **popen,
+    )
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("to_group", [True, False])
 def test_ctrl_c_ends_the_workers_at_once_and_prints_one_line(tmp_path, to_group):
@@ -28,13 +39,10 @@ def test_ctrl_c_ends_the_workers_at_once_and_prints_one_line(tmp_path, to_group)
     on stderr; no process of the group left behind. Each worker's job (one direction of
     60 trials) runs about 40 s, so the bound tells an interrupted job from a finished
     one with room for a slow machine."""
-    command = [sys.executable, "-m", "fallsafe", "evaluate", "region", "--workers", "2"]
-    run = subprocess.Popen(
-        [*command, "--trials", "60", "--directions", "2", "--out", str(tmp_path / "r")],
-        stdout=subprocess.DEVNULL,
+    run = _long_region_command(
+        tmp_path,
         stderr=subprocess.PIPE,
         text=True,
-        start_new_session=True,
         # A shell's background jobs inherit SIGINT ignored, and Python then keeps it so:
         # give the command a terminal's default, as a user's Ctrl-C meets it.
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
@@ -109,13 +117,7 @@ def test_ray_auto_joins_only_a_running_cluster(capfd):
 def test_a_killed_command_leaves_no_worker_running(tmp_path, sig):
     """SIGTERM or SIGKILL to the command alone (a scheduler's, `kill`): its pool's
     workers end with it within seconds, rather than running their jobs to the end."""
-    command = [sys.executable, "-m", "fallsafe", "evaluate", "region", "--workers", "2"]
-    run = subprocess.Popen(
-        [*command, "--trials", "60", "--directions", "2", "--out", str(tmp_path / "r")],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
+    run = _long_region_command(tmp_path, stderr=subprocess.DEVNULL)
     time.sleep(6.0)  # the workers are running trials by now
     workers = subprocess.run(["pgrep", "-g", str(run.pid)], capture_output=True, text=True)
     assert len(workers.stdout.split()) >= 3, workers.stdout  # the command and two workers
