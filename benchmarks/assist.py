@@ -36,6 +36,7 @@ import argparse
 import json
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from fallsafe.methods.assist.config import RecoveryConfig
 from fallsafe.methods.assist.evaluate import (
@@ -45,6 +46,9 @@ from fallsafe.methods.assist.evaluate import (
 )
 from fallsafe.methods.assist.predictor import CARD_FILE, PredictorConfig, train_predictor
 from fallsafe.methods.assist.recovery import RecoveryTraining
+
+if TYPE_CHECKING:
+    import numpy as np
 
 THESIS = {
     "predictor_cv_accuracy": 0.94,
@@ -130,77 +134,151 @@ def predictor_online(
 
 
 #: open-loop torque profiles of the authority study: SEGMENTS pieces of SEGMENT_S seconds
-#: from the push, each hip's torque constant in each piece, zero after
+#: from their start, each hip's torque constant in each piece, zero after
 SEGMENTS, SEGMENT_S = 6, 0.1
 #: a recovery policy's task options that the authority study's episodes take from it
-POLICY_OPTIONS = ("action_repeat", "switch_clock")
+POLICY_OPTIONS = ("action_repeat", "switch_clock", "plan_pieces", "switch", "predictor")
+#: seconds after the push's onset that delayed profiles start: the sensing delay and a
+#: step, and about the shipped predictor's earliest firing
+PROFILE_DELAYS = (0.06, 0.3)
 
 
-def device_authority(
-    policy: Path | None, episodes: int, evaluations: int, seconds: tuple[float, ...]
-) -> None:
-    """What the device could do, on the recovery policy's training distribution (the 2D
-    device on from the push; pushes 0.8-1.3 times the shipped walker's human-alone
-    boundary, every direction; `episodes` pushes, seeds 1000 on): falls with the device
-    idle for each episode length in `seconds`; then, at the longest, falls with (a) the
-    full torque in the sign of the human's own hip torques and against them (an oracle:
-    the device cannot sense those torques); (b) the best open-loop torque profile of each
-    falling episode (CMA-ES over SEGMENTS x SEGMENT_S s, both hips, at most
-    `evaluations` rollouts; an upper bound that knows the push); (c) one profile per
-    45-degree sector of push directions, optimised on that sector's falls (in sample: a
-    strategy that needs to sense only the push's direction); (d) the policy at
-    `policy`, if given. Writes benchmarks/results/assist_authority.json."""
-    import copy
+class Authority:
+    """The authority study's episodes (the shipped walker's person, the 2D device, one
+    push 0.8-1.3 times the human-alone boundary in a random direction, seeds 1000 on) and
+    rollouts from them."""
 
-    import cma
-    import numpy as np
-    from _common import write
+    def __init__(self, episodes: int):
+        from fallsafe.methods.assist.recovery import read_boundary
+        from fallsafe.policies import shipped
+        from fallsafe.tasks.assisted_walk import load_human
 
-    from fallsafe.learn.policy import load_policy
-    from fallsafe.methods.assist.evaluate import evaluation_kwargs
-    from fallsafe.methods.assist.recovery import read_boundary
-    from fallsafe.policies import shipped
-    from fallsafe.tasks.assisted_walk import AssistedWalk, load_human
+        self.seeds = [1000 + k for k in range(episodes)]
+        self.human, self.options = load_human(None)
+        self.boundary = read_boundary(str(shipped("walking/human") / "gait.json"))
 
-    start_clock = time.perf_counter()
-    controller = load_policy(str(policy)) if policy is not None else None  # bad input first
-    human, options = load_human(None)
-    boundary = read_boundary(str(shipped("walking/human") / "gait.json"))
+    def env(self, length: float, **task: Any):
+        from fallsafe.tasks.assisted_walk import AssistedWalk
 
-    def episodes_of(length: float, **kwargs) -> list[tuple[AssistedWalk, np.ndarray]]:
-        """Each episode's task at the push's onset and its observation there (the human
-        policy left out of the copy: one controller serves every rollout); `kwargs` are
-        the controller's own task options (held actions, the switch clock)."""
-        env = AssistedWalk(
-            human=human, human_options=options, switch="push", episode_seconds=length,
-            push_boundary=boundary, push_scale=(0.8, 1.3), skip_idle=True, **kwargs,
+        return AssistedWalk(
+            **{"switch": "push", **task}, human=self.human, human_options=self.options,
+            episode_seconds=length, push_boundary=self.boundary, push_scale=(0.8, 1.3),
         )  # fmt: skip
-        starts = []
-        for k in range(episodes):
-            obs, _ = env.reset(seed=1000 + k)
-            env.human = None
-            starts.append((copy.deepcopy(env), obs))
-            env.human = human
-        return starts
 
-    def rollout(start: tuple[AssistedWalk, np.ndarray], act) -> tuple[bool, float]:
-        """(fell, seconds from the push) under `act(env, obs, seconds since the push)`."""
+    def starts(self, length: float, seeds: list[int] | None = None, **task: Any) -> list:
+        """Each episode's task where the device switches on (at the push's onset unless
+        `task` names another switch) and its observation there; None where it never
+        switched on. The human policy is left out of the copies: one serves every rollout."""
+        import copy
+
+        import numpy as np
+
+        env, out = self.env(length, **task), []
+        for seed in self.seeds if seeds is None else seeds:
+            obs, _ = env.reset(seed=seed)
+            over = False
+            while not env.device_on and not over:
+                obs, _, fell, truncated, _ = env.step(np.zeros(env.action_space.shape))
+                over = fell or truncated
+            env.human = None
+            out.append(None if over else (copy.deepcopy(env), obs))
+            env.human = self.human
+        return out
+
+    def rollout(self, start, act) -> tuple[bool, float]:
+        """(fell, seconds from the start) under `act(env, obs, seconds since the start)`."""
+        import copy
+
         env, obs = copy.deepcopy(start[0]), start[1]
-        env.human = human
+        env.human = self.human
         t0 = env.data.time
         while True:
             obs, _, fell, truncated, _ = env.step(act(env, obs, env.data.time - t0))
             if fell or truncated:
                 return bool(fell), float(env.data.time - t0)
 
-    def profile(x: np.ndarray):
-        table = np.clip(x, -1.0, 1.0).reshape(SEGMENTS, -1)
+    def walk(self, length: float, act, **task: Any) -> int:
+        """Falls over the episodes, walked whole under `act(obs)` (a policy's own task)."""
+        env, falls = self.env(length, **task), 0
+        for seed in self.seeds:
+            obs, _ = env.reset(seed=seed)
+            while True:
+                obs, _, fell, truncated, _ = env.step(act(obs))
+                if fell or truncated:
+                    falls += bool(fell)
+                    break
+        return falls
 
-        def act(env, obs, t):
-            k = int(t / SEGMENT_S + 1e-9)
-            return table[k] if k < SEGMENTS else np.zeros(table.shape[1])
 
-        return act
+def profile(x: np.ndarray, delay: float = 0.0):
+    """The open-loop controller of the profile `x` (SEGMENTS x hips, in [-1, 1]) that
+    starts `delay` s after its episode's start."""
+    import numpy as np
+
+    table = np.clip(x, -1.0, 1.0).reshape(SEGMENTS, -1)
+
+    def act(env, obs, t):
+        k = int((t - delay) / SEGMENT_S + 1e-9) if t >= delay - 1e-9 else -1
+        return table[k] if 0 <= k < SEGMENTS else np.zeros(table.shape[1])
+
+    return act
+
+
+def profiles_that_save(study: Authority, falling: list, evaluations: int, delay: float) -> int:
+    """How many of the `falling` starts one open-loop profile each (CMA-ES over SEGMENTS x
+    both hips, at most `evaluations` rollouts, popsize 10) saves."""
+    import cma
+    import numpy as np
+
+    saved = 0
+    for k, start in enumerate(falling):
+        es = cma.CMAEvolutionStrategy(
+            np.zeros(SEGMENTS * 2), 0.6,
+            {"bounds": [-1, 1], "popsize": 10, "verbose": -9, "seed": k + 1},
+        )  # fmt: skip
+        used, found = 0, False
+        while used < evaluations and not found:
+            xs = es.ask()
+            runs = [study.rollout(start, profile(x, delay)) for x in xs]
+            found = any(not f for f, _ in runs)
+            es.tell(xs, [-t if f else -100.0 for f, t in runs])
+            used += len(xs)
+        saved += found
+    return saved
+
+
+def device_authority(
+    policy: Path | None,
+    predictors: list[Path],
+    episodes: int,
+    evaluations: int,
+    seconds: tuple[float, ...],
+) -> None:
+    """What the device could do, on the recovery policy's training distribution
+    (`Authority`, `episodes` pushes): falls with the device idle for each episode length
+    in `seconds`; then, at the longest, falls with (a) the full torque in the sign of the
+    human's own hip torques and against them (an oracle: the device cannot sense those
+    torques); (b) the best open-loop torque profile of each falling episode (CMA-ES over
+    SEGMENTS x SEGMENT_S s, both hips, at most `evaluations` rollouts; an upper bound that
+    knows the push) from the push's onset, from PROFILE_DELAYS after it, and from where
+    each of `predictors` switches the device on (with when it does); (c) one profile per
+    45-degree sector of push directions, optimised on that sector's falls (in sample: a
+    strategy that needs to sense only the push's direction); (d) the policy at `policy`,
+    if given, in its own task (held actions, plans, switch). Writes
+    benchmarks/results/assist_authority.json."""
+    import cma
+    import numpy as np
+    from _common import write
+
+    from fallsafe.learn.policy import load_policy
+    from fallsafe.methods.assist.evaluate import evaluation_kwargs
+    from fallsafe.methods.assist.predictor import FallPredictor
+
+    start_clock = time.perf_counter()
+    controller = load_policy(str(policy)) if policy is not None else None  # bad input first
+    for folder in predictors:
+        FallPredictor.load(folder)
+    study = Authority(episodes)
 
     def idle(env, obs, t):
         return np.zeros(env.action_space.shape)
@@ -217,12 +295,13 @@ def device_authority(
         },
     }
     for length in seconds:
-        starts = episodes_of(length)
-        outcomes = [rollout(s, idle) for s in starts]
+        starts = study.starts(length)
+        outcomes = [study.rollout(s, idle) for s in starts]
         result["falls_idle"][f"{length:g}s"] = sum(f for f, _ in outcomes)
         print(f"{length:g} s episodes: {result['falls_idle'][f'{length:g}s']} falls idle")
-    falling = [s for s, (f, _) in zip(starts, outcomes, strict=True) if f]
-    length = f"{seconds[-1]:g}s"
+    fell = [f for f, _ in outcomes]
+    falling = [s for s, f in zip(starts, fell, strict=True) if f]
+    length = seconds[-1]
 
     m = starts[0][0].model  # the human's servo at each of the device's hinges
     hinges = [m.joint(m.actuator_trnid[i, 0]).name for i in starts[0][0].motors]
@@ -235,26 +314,40 @@ def device_authority(
         return act
 
     result["falls_with_human_torque_sign"] = {
-        "helping": sum(rollout(s, booster(1.0))[0] for s in starts),
-        "opposing": sum(rollout(s, booster(-1.0))[0] for s in starts),
+        "helping": sum(study.rollout(s, booster(1.0))[0] for s in starts),
+        "opposing": sum(study.rollout(s, booster(-1.0))[0] for s in starts),
     }
     print(f"  full torque in the sign of the human's: {result['falls_with_human_torque_sign']}")
-    saved = 0
-    for k, start in enumerate(falling):
-        es = cma.CMAEvolutionStrategy(
-            np.zeros(SEGMENTS * 2), 0.6,
-            {"bounds": [-1, 1], "popsize": 10, "verbose": -9, "seed": k + 1},
-        )  # fmt: skip
-        used, found = 0, False
-        while used < evaluations and not found:
-            xs = es.ask()
-            runs = [rollout(start, profile(x)) for x in xs]
-            found = any(not f for f, _ in runs)
-            es.tell(xs, [-t if f else -100.0 for f, t in runs])
-            used += len(xs)
-        saved += found
+    saved = profiles_that_save(study, falling, evaluations, 0.0)
     result["open_loop_per_episode"] = {"falls": len(falling), "saved": saved}
     print(f"  best open-loop profile per episode saves {saved} of {len(falling)}")
+    by_start: dict = {"onset": {"saved": saved}}
+    for delay in PROFILE_DELAYS:
+        by_start[f"{delay:g}s_after_onset"] = {
+            "saved": profiles_that_save(study, falling, evaluations, delay)
+        }
+        print(f"  ... starting {delay:g} s after the onset: {by_start[f'{delay:g}s_after_onset']}")
+    falling_seeds = [seed for seed, f in zip(study.seeds, fell, strict=True) if f]
+    for folder in predictors:
+        switched = study.starts(length, falling_seeds, switch="predictor", predictor=folder)
+        latency = [
+            float(s[0].data.time - f[0].pushes[0].onset)
+            for s, f in zip(switched, falling, strict=True)
+            if s is not None
+        ]
+        by_start[f"predictor:{folder.name}"] = {
+            "folder": str(folder),
+            "switched_on": len(latency),
+            "latency_s_quartiles": [float(q) for q in np.percentile(latency, [25, 50, 75])],
+            "latency_s_min": min(latency),
+            "saved": profiles_that_save(
+                study, [s for s in switched if s is not None], evaluations, 0.0
+            ),
+        }
+        print(
+            f"  ... from the switch of predictor {folder}: {by_start[f'predictor:{folder.name}']}"
+        )
+    result["open_loop_by_start"] = {"falls": len(falling), **by_start}
     sectors: dict[int, list] = {}
     for start in falling:
         deg = float(np.degrees(start[0].pushes[0].direction)) % 360.0
@@ -263,7 +356,7 @@ def device_authority(
     for sector, group in sorted(sectors.items()):
 
         def cost(x, group=group):
-            runs = [rollout(s, profile(x)) for s in group]
+            runs = [study.rollout(s, profile(x)) for s in group]
             return sum(f for f, _ in runs) - 0.01 * sum(t for _, t in runs)
 
         es = cma.CMAEvolutionStrategy(
@@ -289,13 +382,10 @@ def device_authority(
         result["policy"] = {
             "folder": str(policy),
             "task_options": own,
-            "falls": sum(
-                rollout(s, lambda env, obs, t: controller.act(obs))[0]
-                for s in episodes_of(seconds[-1], **own)
-            ),
+            "falls": study.walk(length, controller.act, **own),
         }
         print(f"  the policy: {result['policy']['falls']} falls")
-    result["episode_length_analysed"] = length
+    result["episode_length_analysed"] = f"{length:g}s"
     result["wall_time_s"] = time.perf_counter() - start_clock
     write("assist_authority.json", result)
 
@@ -335,10 +425,27 @@ def main() -> None:
     )
     parser.add_argument("--authority-episodes", type=int, default=100)
     parser.add_argument("--authority-evaluations", type=int, default=120)
+    parser.add_argument(
+        "--switch-predictor",
+        type=Path,
+        action="append",
+        default=None,
+        help="with --authority: profiles from where this predictor switches the device on "
+        "(repeatable; default: the shipped one)",
+    )
     args = parser.parse_args()
+    if args.switch_predictor is None:
+        from fallsafe.policies import shipped
+        from fallsafe.tasks.assisted_walk import SHIPPED_PREDICTOR
+
+        args.switch_predictor = [shipped(SHIPPED_PREDICTOR)]
     if args.authority:
         device_authority(
-            args.policy, args.authority_episodes, args.authority_evaluations, (4.0, 8.0)
+            args.policy,
+            args.switch_predictor,
+            args.authority_episodes,
+            args.authority_evaluations,
+            (4.0, 8.0),
         )
         return
     if args.predictor_online:

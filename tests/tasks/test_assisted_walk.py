@@ -7,7 +7,7 @@ from fallsafe.errors import FallsafeError
 from fallsafe.evaluate.gait import spatiotemporal, walk
 from fallsafe.sim.push import Push
 from fallsafe.tasks.assisted_walk import AssistedWalk, load_human, sensor_layout
-from fallsafe.tasks.human_walk import HumanWalk
+from fallsafe.tasks.human_walk import WEIGHTS, HumanWalk
 
 
 @pytest.fixture(scope="module")
@@ -195,3 +195,43 @@ def test_the_switch_clock_counts_from_the_push_that_switched_the_device_on(human
     assert on == pytest.approx(0.5, abs=env.dt)
     assert clock[-1] == pytest.approx(min(1.0, (env.data.time - on) / 2.0))
     assert clock[0] == 0.0 and np.all(np.diff(clock) >= 0) and clock[-1] > 0.2
+
+
+def test_a_plan_is_chosen_at_the_switch_and_played_piece_by_piece(human):
+    """With plans the device's action at its switch-on is the whole plan, played in that
+    step exactly as the same torques held step by step; steps before it are idle whatever
+    the action, and after it the device stays idle until it switches on again."""
+    push = {"pushes": [Push("pelvis", 0.0, 100.0, 0.05, 0.5)]}
+    planned = _env(human, switch="push", plan_pieces=3, action_repeat=2, episode_seconds=4.0)
+    stepped = _env(human, switch="push", episode_seconds=4.0)
+    assert planned.action_space.shape == (6,)
+    planned.reset(seed=1, options=push)
+    stepped.reset(seed=1, options=push)
+    plan = np.array([[0.9, -0.5], [-0.3, 0.8], [0.4, 0.4]])
+    while not planned.device_on:  # before the push: no plan is due, the action is ignored
+        planned.step(np.ones(6))
+        stepped.step(np.zeros(2))
+    np.testing.assert_array_equal(planned.data.qpos, stepped.data.qpos)
+    _, reward, *_ = planned.step(plan.ravel())
+    expected = sum(stepped.step(piece)[1] for piece in np.repeat(plan, 2, axis=0))
+    assert planned.data.time == pytest.approx(stepped.data.time)
+    np.testing.assert_array_equal(planned.data.qpos, stepped.data.qpos)
+    assert reward == pytest.approx(expected * planned.dt / 4.0, rel=1e-12)
+    planned.step(np.ones(6))  # the plan is spent: idle
+    stepped.step(np.zeros(2))
+    np.testing.assert_array_equal(planned.last_torque, np.zeros(2))
+    np.testing.assert_array_equal(planned.data.qpos, stepped.data.qpos)
+    with pytest.raises(FallsafeError, match="plan_pieces"):
+        _env(human, plan_pieces=-1)
+
+
+def test_with_skip_idle_a_planned_episode_is_one_decision(human):
+    env = _env(human, switch="push", plan_pieces=2, action_repeat=5, skip_idle=True,
+               episode_seconds=3.0)  # fmt: skip
+    env.reset(seed=0, options={"pushes": [Push("pelvis", 0.0, 50.0, 0.05, 1.0)]})
+    assert env.device_on and env.plan_due
+    _, reward, fallen, truncated, _ = env.step(np.zeros(4))
+    assert truncated and not fallen
+    assert env.data.time == pytest.approx(3.0, abs=env.dt)
+    # the walk's summed rewards over the episode's steps: at most one step's largest
+    assert 0.0 < reward <= sum(w for k, w in WEIGHTS.items() if k != "torque")

@@ -34,6 +34,14 @@ whatever the device does. The agent acting here is the device (thesis 4.3):
   (20 ms each), holding its torques in between; a step's reward is the held steps' sum.
 - `switch_clock`: the observation ends with the seconds since the device switched on
   (over 2 s, capped at 1; 0 while off), which the device's controller knows.
+- `plan_pieces`: instead of deciding its torques as it goes, the device chooses, each time
+  it switches on, one torque plan of `plan_pieces` pieces of `action_repeat` control steps
+  (the action: `plan_pieces` x hips numbers, piece by piece), plays it in that step, and is
+  idle after it until it switches on again; a step where no plan is due is one idle
+  control step, whatever the action. With `skip_idle` every step is one plan, and its
+  reward is the rest of the walk's (one decision per switch-on: a contextual bandit).
+  Rewards in this mode are divided by the episode's control steps, so that a plan's is of
+  order one (PPO clips the joint gradient, which a large value loss would fill).
 
 Episodes start at the reference's phase 0 (a left heel strike) unless `random_phase`: the
 human policy's steadiest start. Pushes, the fall and the gait clock are HumanWalk's, so
@@ -136,6 +144,7 @@ class AssistedWalk(HumanWalk):
         skip_idle: bool = False,
         action_repeat: int = 1,
         switch_clock: bool = False,
+        plan_pieces: int = 0,
         **walk_kwargs: Any,
     ):
         """`human` (a controller with `act`) walks the person; without it `human_policy`
@@ -160,6 +169,10 @@ class AssistedWalk(HumanWalk):
             raise FallsafeError(f"action_repeat {action_repeat}: expected an integer in 1-50")
         self.action_repeat = int(action_repeat)
         self.switch_clock = bool(switch_clock)
+        if not 0 <= int(plan_pieces) <= 50 or int(plan_pieces) != plan_pieces:
+            raise FallsafeError(f"plan_pieces {plan_pieces}: expected an integer in 0-50")
+        self.plan_pieces = int(plan_pieces)
+        self.plan_due = False
         if skip_idle and switch == "off":
             raise FallsafeError("skip_idle with switch 'off': the device never acts")
         self.skip_idle = bool(skip_idle)
@@ -202,7 +215,9 @@ class AssistedWalk(HumanWalk):
         size = self.layout[list(self.layout)[-1]].stop + int(self.switch_clock)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (size,))
         hips = len(exo.actuated_joints(actuation))
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (hips,), dtype=np.float32)
+        self.hips = hips
+        size = hips * max(1, self.plan_pieces)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (size,), dtype=np.float32)
         self.device_on = False
         self.last_torque = np.zeros(hips)
 
@@ -245,29 +260,47 @@ class AssistedWalk(HumanWalk):
         self.device_on = self.switch == "always"
         self.last_prediction_time = -np.inf
         self.switched: list[tuple[float, bool]] = []  # (time, on) at every switch
-        self.last_torque = np.zeros(self.action_space.shape[0])
+        self.last_torque = np.zeros(self.hips)
+        self.plan_due = self.device_on
         if self.predictor is not None:
             self.predictor.reset()
         return super().reset(seed=seed, options=options)
 
     def step(self, action: np.ndarray):
+        if self.plan_pieces and not self._decides():
+            pieces = np.zeros((1, self.hips))  # no plan due: one idle control step
+            repeat = 1
+        elif self.plan_pieces:
+            pieces = np.asarray(action, dtype=float).reshape(self.plan_pieces, self.hips)
+            repeat, self.plan_due = self.action_repeat, False
+        else:
+            pieces, repeat = np.asarray(action, dtype=float)[None], self.action_repeat
         reward = 0.0
-        for _ in range(self.action_repeat):  # the device's action held, rewards summed
-            obs, r, terminated, truncated, info = super().step(action)
-            reward += r
+        for piece in pieces:  # each piece held `repeat` steps, rewards summed
+            for _ in range(repeat):
+                obs, r, terminated, truncated, info = super().step(piece)
+                reward += r
+                if terminated or truncated:
+                    break
             if terminated or truncated:
                 break
         if self.skip_idle and not (terminated or truncated):
             obs, skipped, terminated, truncated, info = self._step_idle(obs, info)
             reward += skipped
+        if self.plan_pieces:
+            reward *= self.dt / self.episode_seconds  # of order one: a plan's reward spans the walk
         return obs, reward, terminated, truncated, info
 
+    def _decides(self) -> bool:
+        """Whether the device's next action acts: it is on and, with plans, one is due."""
+        return self.device_on and (self.plan_due or not self.plan_pieces)
+
     def _step_idle(self, obs: np.ndarray, info: dict[str, Any]):
-        """Step with the device off until it switches on or the episode ends; returns
-        step()'s five values, the reward summed over the idle steps."""
-        total, idle = 0.0, np.zeros(self.action_space.shape[0])
+        """Step with the device idle until its next action acts (`_decides`) or the
+        episode ends; returns step()'s five values, the reward summed over the idle steps."""
+        total, idle = 0.0, np.zeros(self.hips)
         terminated = truncated = False
-        while not self.device_on and not (terminated or truncated):
+        while not self._decides() and not (terminated or truncated):
             obs, reward, terminated, truncated, info = super().step(idle)
             total += reward
         return obs, total, terminated, truncated, info
@@ -309,6 +342,7 @@ class AssistedWalk(HumanWalk):
             on = self.switch == "always"
         if on != self.device_on:
             self.switched.append((t, on))
+            self.plan_due = on
         self.device_on = on
 
     # --- step ---------------------------------------------------------------------------

@@ -182,7 +182,16 @@ class RecoveryConfig(BaseModel):
     switch_clock: bool = Field(
         False, description="observe the seconds since the device switched on (AssistedWalk)"
     )
-    total_steps: int = Field(1_000_000, ge=1, description="environment steps (50 Hz)")
+    plan_pieces: int = Field(
+        0,
+        ge=0,
+        le=50,
+        description="0: torques decided as the device goes; K: one plan of K held pieces "
+        "chosen at each switch-on (AssistedWalk)",
+    )
+    total_steps: int = Field(
+        1_000_000, ge=1, description="environment steps (50 Hz; with plans, plans)"
+    )
     n_envs: int = Field(8, ge=1, le=256, description="env copies stepped in one process")
     n_steps: int = ppo_field("n_steps", 256)
     minibatch: int = ppo_field("minibatch", 512)

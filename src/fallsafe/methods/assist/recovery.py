@@ -42,6 +42,7 @@ class RecoveryTraining(PPORun):
             "skip_idle": c.skip_idle,
             "action_repeat": c.action_repeat,
             "switch_clock": c.switch_clock,
+            "plan_pieces": c.plan_pieces,
         }
         if c.predictor is not None:
             kwargs["predictor"] = c.predictor
