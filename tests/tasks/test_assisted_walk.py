@@ -212,11 +212,12 @@ def test_a_plan_is_chosen_at_the_switch_and_played_piece_by_piece(human):
         planned.step(np.ones(6))
         stepped.step(np.zeros(2))
     np.testing.assert_array_equal(planned.data.qpos, stepped.data.qpos)
+    steps_left = (4.0 - planned.data.time) / planned.dt
     _, reward, *_ = planned.step(plan.ravel())
     expected = sum(stepped.step(piece)[1] for piece in np.repeat(plan, 2, axis=0))
     assert planned.data.time == pytest.approx(stepped.data.time)
     np.testing.assert_array_equal(planned.data.qpos, stepped.data.qpos)
-    assert reward == pytest.approx(expected * planned.dt / 4.0, rel=1e-12)
+    assert reward == pytest.approx(expected / steps_left, rel=1e-12)
     planned.step(np.ones(6))  # the plan is spent: idle
     stepped.step(np.zeros(2))
     np.testing.assert_array_equal(planned.last_torque, np.zeros(2))
@@ -233,5 +234,5 @@ def test_with_skip_idle_a_planned_episode_is_one_decision(human):
     _, reward, fallen, truncated, _ = env.step(np.zeros(4))
     assert truncated and not fallen
     assert env.data.time == pytest.approx(3.0, abs=env.dt)
-    # the walk's summed rewards over the episode's steps: at most one step's largest
+    # the walk's mean reward over the rest of the episode: at most one step's largest
     assert 0.0 < reward <= sum(w for k, w in WEIGHTS.items() if k != "torque")

@@ -40,8 +40,10 @@ whatever the device does. The agent acting here is the device (thesis 4.3):
   idle after it until it switches on again; a step where no plan is due is one idle
   control step, whatever the action. With `skip_idle` every step is one plan, and its
   reward is the rest of the walk's (one decision per switch-on: a contextual bandit).
-  Rewards in this mode are divided by the episode's control steps, so that a plan's is of
-  order one (PPO clips the joint gradient, which a large value loss would fill).
+  A step's reward in this mode is divided by the control steps left in the episode when
+  it began: a plan's is the walk's mean reward over the rest of the episode (0 after a
+  fall), of order one whenever the push came (PPO clips the joint gradient, which a
+  large value loss would fill).
 
 Episodes start at the reference's phase 0 (a left heel strike) unless `random_phase`: the
 human policy's steadiest start. Pushes, the fall and the gait clock are HumanWalk's, so
@@ -275,6 +277,7 @@ class AssistedWalk(HumanWalk):
             repeat, self.plan_due = self.action_repeat, False
         else:
             pieces, repeat = np.asarray(action, dtype=float)[None], self.action_repeat
+        steps_left = max(1.0, (self.episode_seconds - float(self.data.time)) / self.dt)
         reward = 0.0
         for piece in pieces:  # each piece held `repeat` steps, rewards summed
             for _ in range(repeat):
@@ -287,8 +290,8 @@ class AssistedWalk(HumanWalk):
         if self.skip_idle and not (terminated or truncated):
             obs, skipped, terminated, truncated, info = self._step_idle(obs, info)
             reward += skipped
-        if self.plan_pieces:
-            reward *= self.dt / self.episode_seconds  # of order one: a plan's reward spans the walk
+        if self.plan_pieces:  # a plan's reward: the walk's mean over the rest of the episode
+            reward /= steps_left
         return obs, reward, terminated, truncated, info
 
     def _decides(self) -> bool:
