@@ -166,9 +166,9 @@ class Authority:
         )  # fmt: skip
 
     def starts(self, length: float, seeds: list[int] | None = None, **task: Any) -> list:
-        """Each episode's task where the device switches on (at the push's onset unless
-        `task` names another switch) and its observation there; None where it never
-        switched on. The human policy is left out of the copies: one serves every rollout."""
+        """Each episode's task where the device is first on from the push's onset (at the
+        onset unless `task` names another switch) and its observation there; None where it
+        never was. The human policy is left out of the copies: one serves every rollout."""
         import copy
 
         import numpy as np
@@ -176,8 +176,8 @@ class Authority:
         env, out = self.env(length, **task), []
         for seed in self.seeds if seeds is None else seeds:
             obs, _ = env.reset(seed=seed)
-            over = False
-            while not env.device_on and not over:
+            over, onset = False, env.pushes[0].onset - 1e-9
+            while not (env.device_on and env.data.time >= onset) and not over:
                 obs, _, fell, truncated, _ = env.step(np.zeros(env.action_space.shape))
                 over = fell or truncated
             env.human = None
