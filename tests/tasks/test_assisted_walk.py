@@ -236,3 +236,13 @@ def test_with_skip_idle_a_planned_episode_is_one_decision(human):
     assert env.data.time == pytest.approx(3.0, abs=env.dt)
     # the walk's mean reward over the rest of the episode: at most one step's largest
     assert 0.0 < reward <= sum(w for k, w in WEIGHTS.items() if k != "torque")
+
+
+def test_switch_delay_turns_the_device_on_that_long_after_the_push(human):
+    env = _env(human, switch="push", switch_delay=0.1)
+    env.reset(seed=0, options={"pushes": [Push("pelvis", 0.0, 100.0, 0.05, 0.5)]})
+    while not env.device_on:
+        env.step(np.zeros(2))
+    assert env.switched[0][0] == pytest.approx(0.6, abs=env.dt)
+    with pytest.raises(FallsafeError, match="switch_delay"):
+        _env(human, switch="push", switch_delay=-0.1)

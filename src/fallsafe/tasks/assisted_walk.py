@@ -23,7 +23,8 @@ whatever the device does. The agent acting here is the device (thesis 4.3):
   steps; +5.3 while walking before the push). The reward reads the full state; the
   observation does not.
 - Switching (`switch`): 'always' on, 'off' (worn, idle), 'push' (on from the first
-  push's onset), or 'predictor': a `FallPredictor` on the same sensor readings (the shipped
+  push's onset, or `switch_delay` s after it: a push detector of that latency), or
+  'predictor': a `FallPredictor` on the same sensor readings (the shipped
   `assist/both-2d` for the default design) turns the device on when it predicts a fall,
   and off once it has predicted none for `steady_seconds` (about a gait cycle, 1.0 s).
 - `skip_idle`: while the device is off the environment steps the human alone, so every
@@ -136,6 +137,7 @@ class AssistedWalk(HumanWalk):
         sensor_delay: float = 0.04,
         device_mass: float = exo.DEVICE_MASS,
         switch: str = "always",
+        switch_delay: float = 0.0,
         predictor: Predictor | str | Path | None = None,
         steady_seconds: float = STEADY_SECONDS,
         push_max: float = 800.0,
@@ -156,6 +158,9 @@ class AssistedWalk(HumanWalk):
             raise FallsafeError(f"switch '{switch}': expected one of {', '.join(SWITCHES)}")
         if not 0.0 <= sensor_delay <= 0.5:
             raise FallsafeError(f"sensor_delay {sensor_delay} s: expected within [0, 0.5]")
+        if not 0.0 <= switch_delay <= 1.0:
+            raise FallsafeError(f"switch_delay {switch_delay} s: expected within [0, 1]")
+        self.switch_delay = float(switch_delay)
         if not 0.0 < steady_seconds < 60.0:
             raise FallsafeError(f"steady_seconds {steady_seconds}: expected within (0, 60)")
         self.layout = sensor_layout(sensors, actuation)
@@ -336,7 +341,7 @@ class AssistedWalk(HumanWalk):
     def _update_switch(self, observation: np.ndarray) -> None:
         t = float(self.data.time)
         if self.switch == "push":
-            on = any(t >= p.onset - 1e-9 for p in self.pushes)
+            on = any(t >= p.onset + self.switch_delay - 1e-9 for p in self.pushes)
         elif self.switch == "predictor":
             if self.predictor.update(observation):
                 self.last_prediction_time = t

@@ -155,6 +155,9 @@ class RecoveryConfig(BaseModel):
         "push",
         description="push: the device acts from the push; predictor: from the predictor's firing",
     )
+    switch_delay: float = Field(
+        0.0, ge=0, le=1, description="s after the push's onset that switch=push turns it on"
+    )
     predictor: str | None = Field(None, description="predictor folder, for switch=predictor")
     push_max: float = Field(800.0, gt=0, le=1e5, description="largest training push, N (thesis)")
     push_min: float = Field(0.0, ge=0, le=1e5, description="smallest training push, N")
@@ -208,6 +211,8 @@ class RecoveryConfig(BaseModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> RecoveryConfig:
+        if self.switch_delay and self.switch != "push":
+            raise ValueError("switch_delay applies to switch 'push' only")
         if self.switch == "predictor" and self.predictor is None:
             raise ValueError("switch 'predictor' needs predictor: a fall predictor folder")
         if self.push_min > self.push_max:

@@ -36,6 +36,7 @@ class RecoveryTraining(PPORun):
             **c.design(),
             "human_policy": c.human_policy,
             "switch": c.switch,
+            "switch_delay": c.switch_delay,
             "push_max": c.push_max,
             "push_min": c.push_min,
             "episode_seconds": c.episode_seconds,
