@@ -20,7 +20,9 @@ or reuses given folders, then measures
   above encoders, both best);
 - with `--authority` (alone), what the device could do on the recovery policy's training
   distribution: falls idle, with an oracle's torques, with the best open-loop torque
-  profile per push and per push direction, and with `--policy` (assist_authority.json).
+  profile per push (from the push's onset, later, and from where each
+  `--switch-predictor` switches the device on) and per push direction, and with
+  `--policy` (assist_authority.json).
 Writes benchmarks/results/assist.json (`human_alone.region`, `with_device.region`,
 `predictor.cv_accuracy`, `timing.<percent>.region`, `designs.<sensors>-<2d|3d>.region`)
 and assist_*.png, with the budget and wall time of every part.
