@@ -53,6 +53,27 @@ def test_bad_settings_are_refused():
         RecoveryConfig(torque_limit=float("nan"))
     with pytest.raises(ValueError, match="net"):
         RecoveryConfig(net=[0])
+    with pytest.raises(ValueError, match="switch_delay"):
+        RecoveryConfig(switch="predictor", predictor="p", switch_delay=0.06)
+
+
+def test_a_plan_policy_chooses_the_whole_plan_and_keeps_its_switch(tmp_path):
+    """With plans the policy's action is the plan (pieces x hips) and every step of
+    training is one decision; the manifest keeps the plan and the switch's delay, so that
+    evaluations switch and play it as in training."""
+    from fallsafe.learn.policy import load_policy
+    from fallsafe.methods.assist.evaluate import evaluation_kwargs
+
+    config = _config(
+        total_steps=16, n_steps=8, minibatch=8, plan_pieces=3, action_repeat=5, switch_delay=0.06
+    )
+    manifest = RecoveryTraining(
+        config, tmp_path / "plan", log=lambda _: None, tensorboard=False
+    ).run()
+    assert load_policy(tmp_path / "plan").model.action_space.shape == (6,)
+    kwargs = evaluation_kwargs(tmp_path / "plan")
+    assert (kwargs["plan_pieces"], kwargs["switch_delay"]) == (3, 0.06)
+    assert manifest["steps"] == 16
 
 
 def test_training_pushes_come_from_the_human_alones_region(tmp_path):
