@@ -167,17 +167,34 @@ class Authority:
             episode_seconds=length, push_boundary=self.boundary, push_scale=(0.8, 1.3),
         )  # fmt: skip
 
-    def starts(self, length: float, seeds: list[int] | None = None, **task: Any) -> list:
+    def starts(
+        self,
+        length: float,
+        seeds: list[int] | None = None,
+        change: tuple[float, float] = (1.0, 0.0),
+        **task: Any,
+    ) -> list:
         """Each episode's task where the device is first on from the push's onset (at the
         onset unless `task` names another switch) and its observation there; None where it
-        never was. The human policy is left out of the copies: one serves every rollout."""
+        never was. `change` (factor, degrees) scales and turns each episode's push. The
+        human policy is left out of the copies: one serves every rollout."""
         import copy
+        import dataclasses
 
         import numpy as np
 
         env, out = self.env(length, **task), []
+        factor, turn = change
         for seed in self.seeds if seeds is None else seeds:
             obs, _ = env.reset(seed=seed)
+            if change != (1.0, 0.0):
+                push = env.pushes[0]
+                push = dataclasses.replace(
+                    push,
+                    magnitude=push.magnitude * factor,
+                    direction=push.direction + np.radians(turn),
+                )
+                env.set_pushes([push])  # before its onset: the walk so far is the same
             over, onset = False, env.pushes[0].onset - 1e-9
             while not (env.device_on and env.data.time >= onset) and not over:
                 obs, _, fell, truncated, _ = env.step(np.zeros(env.action_space.shape))
@@ -229,24 +246,131 @@ def profile(x: np.ndarray, delay: float = 0.0):
 def profiles_that_save(study: Authority, falling: list, evaluations: int, delay: float) -> int:
     """How many of the `falling` starts one open-loop profile each (CMA-ES over SEGMENTS x
     both hips, at most `evaluations` rollouts, popsize 10) saves."""
+    return sum(x is not None for x in saving_profiles(study, falling, evaluations, delay))
+
+
+def saving_profiles(study: Authority, falling: list, evaluations: int, delay: float) -> list:
+    """For each of the `falling` starts, the first profile found that saves it (CMA-ES
+    over SEGMENTS x both hips, at most `evaluations` rollouts, popsize 10), or None."""
     import cma
     import numpy as np
 
-    saved = 0
+    found_profiles = []
     for k, start in enumerate(falling):
         es = cma.CMAEvolutionStrategy(
             np.zeros(SEGMENTS * 2), 0.6,
             {"bounds": [-1, 1], "popsize": 10, "verbose": -9, "seed": k + 1},
         )  # fmt: skip
-        used, found = 0, False
-        while used < evaluations and not found:
+        used, found = 0, None
+        while used < evaluations and found is None:
             xs = es.ask()
             runs = [study.rollout(start, profile(x, delay)) for x in xs]
-            found = any(not f for f, _ in runs)
+            found = next((x for x, (f, _) in zip(xs, runs, strict=True) if not f), None)
             es.tell(xs, [-t if f else -100.0 for f, t in runs])
             used += len(xs)
-        saved += found
-    return saved
+        found_profiles.append(found)
+    return found_profiles
+
+
+#: the study of how far a saving profile reaches: pushes changed by (factor, degrees)
+NEIGHBOURS = {"x0.97": (0.97, 0.0), "x1.03": (1.03, 0.0), "+10deg": (1.0, 10.0),
+              "-10deg": (1.0, -10.0)}  # fmt: skip
+#: the profiles' start in the generalisation study: after the sensing delay and a step
+SENSED_DELAY = 0.06
+
+
+def profile_generalisation(episodes: int, evaluations: int, length: float = 8.0) -> None:
+    """How far torques made for one push carry to others, on `Authority`'s episodes:
+    (a) for each falling episode, the first saving profile found (from SENSED_DELAY after
+    the push, at most `evaluations` rollouts), replayed on the same walk with its push
+    changed by each of NEIGHBOURS: how many of those neighbours fall idle and how many the
+    profile saves; (b) one profile per 45-degree sector of push directions, fitted on
+    another 100 episodes (seeds 2000 on; cost: its falls and survivors' falls under the
+    profile) and applied to these by their push's direction (an oracle of the direction
+    only): falls against idle. Writes benchmarks/results/assist_generalisation.json."""
+    import cma
+    import numpy as np
+    from _common import write
+
+    start_clock = time.perf_counter()
+    study = Authority(episodes)
+
+    def idle(env, obs, t):
+        return np.zeros(env.action_space.shape)
+
+    starts = study.starts(length)
+    fell = [study.rollout(s, idle)[0] for s in starts]
+    falling_seeds = [seed for seed, f in zip(study.seeds, fell, strict=True) if f]
+    falling = [s for s, f in zip(starts, fell, strict=True) if f]
+    found = saving_profiles(study, falling, evaluations, SENSED_DELAY)
+    saved_seeds = [seed for seed, x in zip(falling_seeds, found, strict=True) if x is not None]
+    xs = [x for x in found if x is not None]
+    reach = {}
+    for name, change in NEIGHBOURS.items():
+        near = study.starts(length, saved_seeds, change)
+        idle_falls = [study.rollout(s, idle)[0] for s in near]
+        kept = [
+            not study.rollout(s, profile(x, SENSED_DELAY))[0] for s, x in zip(near, xs, strict=True)
+        ]
+        reach[name] = {
+            "fall_idle": int(sum(idle_falls)),
+            "saved": int(sum(k and f for k, f in zip(kept, idle_falls, strict=True))),
+            "survive_with_profile": int(sum(kept)),
+        }
+        print(f"  pushes {name}: {reach[name]}")
+    result: dict = {
+        "distribution": "as assist_authority.json; profiles from 0.06 s after the push",
+        "episodes": episodes,
+        "episode_seconds": length,
+        "budget": {"evaluations_per_fall": evaluations, "cma_popsize": 10},
+        "falls_idle": int(sum(fell)),
+        "saving_profiles_found": len(xs),
+        "neighbours": reach,
+    }
+
+    def sector(start) -> int:
+        deg = float(np.degrees(start[0].pushes[0].direction)) % 360.0
+        return int(((deg + 22.5) % 360.0) // 45)
+
+    train = study.starts(length, [2000 + k for k in range(100)])
+    tables = {}
+    for k in range(8):
+        group = [s for s in train if sector(s) == k]
+
+        def cost(x, group=group):
+            runs = [study.rollout(s, profile(x, SENSED_DELAY)) for s in group]
+            return sum(f for f, _ in runs) - 0.01 * sum(t for _, t in runs)
+
+        es = cma.CMAEvolutionStrategy(
+            np.zeros(SEGMENTS * 2), 0.5,
+            {"bounds": [-1, 1], "popsize": 10, "verbose": -9, "seed": k + 1},
+        )  # fmt: skip
+        best = (cost(np.zeros(SEGMENTS * 2)), np.zeros(SEGMENTS * 2))
+        for _ in range(max(1, evaluations // 10)):
+            candidates = es.ask()
+            costs = [cost(x) for x in candidates]
+            es.tell(candidates, costs)
+            i = int(np.argmin(costs))
+            best = min(best, (costs[i], candidates[i]), key=lambda b: b[0])
+        tables[k] = best[1]
+    by_sector = {}
+    for k in range(8):
+        mine = [(s, f) for s, f in zip(starts, fell, strict=True) if sector(s) == k]
+        with_profile = sum(study.rollout(s, profile(tables[k], SENSED_DELAY))[0] for s, _ in mine)
+        by_sector[f"{45 * k}"] = {
+            "episodes": len(mine),
+            "falls_idle": int(sum(f for _, f in mine)),
+            "falls_with_profile": int(with_profile),
+        }
+    result["per_sector_out_of_sample"] = {
+        "fitted_on": "seeds 2000-2099, falls and survivors",
+        "by_direction_deg": by_sector,
+        "falls_idle": int(sum(fell)),
+        "falls_with_profiles": sum(v["falls_with_profile"] for v in by_sector.values()),
+    }
+    print(f"  per-sector profiles out of sample: {result['per_sector_out_of_sample']}")
+    result["wall_time_s"] = time.perf_counter() - start_clock
+    write("assist_generalisation.json", result)
 
 
 def device_authority(
@@ -425,6 +549,12 @@ def main() -> None:
         help="only what the device could do on the recovery training distribution: idle, "
         "an oracle, open-loop profiles per episode and per direction, and --policy",
     )
+    parser.add_argument(
+        "--generalisation",
+        action="store_true",
+        help="only how far profiles made for one push carry to changed pushes, and "
+        "per-direction profiles out of sample (assist_generalisation.json)",
+    )
     parser.add_argument("--authority-episodes", type=int, default=100)
     parser.add_argument("--authority-evaluations", type=int, default=120)
     parser.add_argument(
@@ -441,6 +571,9 @@ def main() -> None:
         from fallsafe.tasks.assisted_walk import SHIPPED_PREDICTOR
 
         args.switch_predictor = [shipped(SHIPPED_PREDICTOR)]
+    if args.generalisation:
+        profile_generalisation(args.authority_episodes, args.authority_evaluations)
+        return
     if args.authority:
         device_authority(
             args.policy,
