@@ -22,7 +22,9 @@ or reuses given folders, then measures
   distribution: falls idle, with an oracle's torques, with the best open-loop torque
   profile per push (from the push's onset, later, and from where each
   `--switch-predictor` switches the device on) and per push direction, and with
-  `--policy` (assist_authority.json).
+  `--policy` (assist_authority.json); with `--generalisation` (alone), how far a profile
+  made for one push carries to changed pushes, and per-direction profiles on pushes they
+  were not fitted on (assist_generalisation.json).
 Writes benchmarks/results/assist.json (`human_alone.region`, `with_device.region`,
 `predictor.cv_accuracy`, `timing.<percent>.region`, `designs.<sensors>-<2d|3d>.region`)
 and assist_*.png, with the budget and wall time of every part.
