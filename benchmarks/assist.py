@@ -42,6 +42,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from fallsafe.errors import FallsafeError
 from fallsafe.methods.assist.config import RecoveryConfig
 from fallsafe.methods.assist.evaluate import (
     MAGNITUDE_MAX,
@@ -141,7 +142,9 @@ def predictor_online(
 #: from their start, each hip's torque constant in each piece, zero after
 SEGMENTS, SEGMENT_S = 6, 0.1
 #: a recovery policy's task options that the authority study's episodes take from it
-POLICY_OPTIONS = ("action_repeat", "switch_clock", "plan_pieces", "switch", "predictor")
+POLICY_OPTIONS = (
+    "action_repeat", "switch_clock", "plan_pieces", "switch", "switch_delay", "predictor"
+)  # fmt: skip
 #: seconds after the push's onset that delayed profiles start: the sensing delay and a
 #: step, and about the shipped predictor's earliest firing
 PROFILE_DELAYS = (0.06, 0.3)
@@ -174,12 +177,14 @@ class Authority:
         length: float,
         seeds: list[int] | None = None,
         change: tuple[float, float] = (1.0, 0.0),
+        required: bool = True,
         **task: Any,
     ) -> list:
         """Each episode's task where the device is first on from the push's onset (at the
-        onset unless `task` names another switch) and its observation there; None where it
-        never was. `change` (factor, degrees) scales and turns each episode's push. The
-        human policy is left out of the copies: one serves every rollout."""
+        onset unless `task` names another switch) and its observation there. Where it never
+        was, None, or with `required` an error. `change` (factor, degrees) scales and turns
+        each episode's push. The human policy is left out of the copies: one serves every
+        rollout."""
         import copy
         import dataclasses
 
@@ -201,6 +206,11 @@ class Authority:
             while not (env.device_on and env.data.time >= onset) and not over:
                 obs, _, fell, truncated, _ = env.step(np.zeros(env.action_space.shape))
                 over = fell or truncated
+            if over and required:
+                raise FallsafeError(
+                    f"episode seed {seed}: the walk ended at {env.data.time:.2f} s, before the "
+                    f"device switched on (push at {env.pushes[0].onset:.2f} s)"
+                )
             env.human = None
             out.append(None if over else (copy.deepcopy(env), obs))
             env.human = self.human
@@ -457,7 +467,9 @@ def device_authority(
         print(f"  ... starting {delay:g} s after the onset: {by_start[f'{delay:g}s_after_onset']}")
     falling_seeds = [seed for seed, f in zip(study.seeds, fell, strict=True) if f]
     for folder in predictors:
-        switched = study.starts(length, falling_seeds, switch="predictor", predictor=folder)
+        switched = study.starts(
+            length, falling_seeds, required=False, switch="predictor", predictor=folder
+        )
         latency = [
             float(s[0].data.time - f[0].pushes[0].onset)
             for s, f in zip(switched, falling, strict=True)
@@ -466,8 +478,10 @@ def device_authority(
         by_start[f"predictor:{folder.name}"] = {
             "folder": str(folder),
             "switched_on": len(latency),
-            "latency_s_quartiles": [float(q) for q in np.percentile(latency, [25, 50, 75])],
-            "latency_s_min": min(latency),
+            "latency_s_quartiles": (
+                [float(q) for q in np.percentile(latency, [25, 50, 75])] if latency else None
+            ),
+            "latency_s_min": min(latency) if latency else None,
             "saved": profiles_that_save(
                 study, [s for s in switched if s is not None], evaluations, 0.0
             ),
@@ -568,7 +582,7 @@ def main() -> None:
         "(repeatable; default: the shipped one)",
     )
     args = parser.parse_args()
-    if args.switch_predictor is None:
+    if args.authority and args.switch_predictor is None:
         from fallsafe.policies import shipped
         from fallsafe.tasks.assisted_walk import SHIPPED_PREDICTOR
 

@@ -224,6 +224,45 @@ def test_a_plan_is_chosen_at_the_switch_and_played_piece_by_piece(human):
     np.testing.assert_array_equal(planned.data.qpos, stepped.data.qpos)
     with pytest.raises(FallsafeError, match="plan_pieces"):
         _env(human, plan_pieces=-1)
+    planned.reset(seed=1, options=push)  # a new episode: a plan is due at the next switch-on
+    while not planned.device_on:
+        planned.step(np.zeros(6))
+    assert planned.plan_due
+    with pytest.raises(FallsafeError, match="plan_pieces x hips"):
+        planned.step(np.zeros(2))
+
+
+class _Firing:
+    """A stand-in fall predictor that fires on the readings numbered in `calls`."""
+
+    def __init__(self, calls: set[int]):
+        self.calls, self.count = calls, 0
+
+    def reset(self) -> None:
+        self.count = 0
+
+    def update(self, reading: np.ndarray) -> bool:
+        self.count += 1
+        return self.count in self.calls
+
+
+def test_a_plan_stops_where_the_device_switches_off_and_a_new_one_is_due_when_on_again(human):
+    predictor = _Firing({10, 11, 40, 41})
+    env = _env(human, switch="predictor", predictor=predictor, steady_seconds=0.1,
+               plan_pieces=2, action_repeat=25)  # fmt: skip
+    env.reset(seed=0)
+    while not env.plan_due:
+        env.step(np.zeros(4))
+    start = env.data.time
+    env.step(np.full(4, 0.5))  # a plan of 1 s: the device switches off 0.1 s on
+    assert not env.device_on
+    assert env.data.time - start == pytest.approx(0.1, abs=2.5 * env.dt)
+    while not env.device_on:  # idle, one control step at a time
+        before = env.data.time
+        env.step(np.full(4, 0.5))
+        assert env.data.time - before == pytest.approx(env.dt)
+        np.testing.assert_array_equal(env.last_torque, np.zeros(2))
+    assert env.plan_due
 
 
 def test_with_skip_idle_a_planned_episode_is_one_decision(human):

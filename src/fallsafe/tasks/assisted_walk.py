@@ -39,12 +39,13 @@ whatever the device does. The agent acting here is the device (thesis 4.3):
   it switches on, one torque plan of `plan_pieces` pieces of `action_repeat` control steps
   (the action: `plan_pieces` x hips numbers, piece by piece), plays it in that step, and is
   idle after it until it switches on again; a step where no plan is due is one idle
-  control step, whatever the action. With `skip_idle` every step is one plan, and its
-  reward is the rest of the walk's (one decision per switch-on: a contextual bandit).
-  A step's reward in this mode is divided by the control steps left in the episode when
-  it began: a plan's is the walk's mean reward over the rest of the episode (0 after a
-  fall), of order one whenever the push came (PPO clips the joint gradient, which a
-  large value loss would fill).
+  control step, whatever the action. A plan stops early where the device switches off or
+  on again. With `skip_idle` every step is one plan and covers the walk up to the next
+  switch-on (one decision per switch-on: a contextual bandit). A plan's reward is divided
+  by the control steps left in the episode when it began: with `skip_idle` and one
+  switch-on, the walk's mean reward over the rest of the episode (0 after a fall), of
+  order one whenever the push came (PPO clips the joint gradient, which a large value
+  loss would fill).
 
 Episodes start at the reference's phase 0 (a left heel strike) unless `random_phase`: the
 human policy's steadiest start. Pushes, the fall and the gait clock are HumanWalk's, so
@@ -274,30 +275,43 @@ class AssistedWalk(HumanWalk):
         return super().reset(seed=seed, options=options)
 
     def step(self, action: np.ndarray):
-        if self.plan_pieces and not self._decides():
+        planning = bool(self.plan_pieces) and self._decides()
+        if self.plan_pieces and not planning:
             pieces = np.zeros((1, self.hips))  # no plan due: one idle control step
             repeat = 1
-        elif self.plan_pieces:
-            pieces = np.asarray(action, dtype=float).reshape(self.plan_pieces, self.hips)
+        elif planning:
+            action = np.asarray(action, dtype=float)
+            if action.size != self.plan_pieces * self.hips:
+                raise FallsafeError(
+                    f"action of {action.size} numbers: a plan is plan_pieces x hips = "
+                    f"{self.plan_pieces} x {self.hips}"
+                )
+            pieces = action.reshape(self.plan_pieces, self.hips)
             repeat, self.plan_due = self.action_repeat, False
         else:
             pieces, repeat = np.asarray(action, dtype=float)[None], self.action_repeat
         steps_left = max(1.0, (self.episode_seconds - float(self.data.time)) / self.dt)
-        reward = 0.0
+        reward, over = 0.0, False
         for piece in pieces:  # each piece held `repeat` steps, rewards summed
             for _ in range(repeat):
                 obs, r, terminated, truncated, info = super().step(piece)
                 reward += r
-                if terminated or truncated:
+                # a plan ends with the episode, or where the device switches off or on again
+                over = terminated or truncated or (planning and not self._plays())
+                if over:
                     break
-            if terminated or truncated:
+            if over:
                 break
         if self.skip_idle and not (terminated or truncated):
             obs, skipped, terminated, truncated, info = self._step_idle(obs, info)
             reward += skipped
-        if self.plan_pieces:  # a plan's reward: the walk's mean over the rest of the episode
+        if planning:  # a plan's reward: the walk's mean over the rest of the episode
             reward /= steps_left
         return obs, reward, terminated, truncated, info
+
+    def _plays(self) -> bool:
+        """Whether a plan being played goes on: the device is still on and no new plan is due."""
+        return self.device_on and not self.plan_due
 
     def _decides(self) -> bool:
         """Whether the device's next action acts: it is on and, with plans, one is due."""

@@ -55,6 +55,8 @@ def test_bad_settings_are_refused():
         RecoveryConfig(net=[0])
     with pytest.raises(ValueError, match="switch_delay"):
         RecoveryConfig(switch="predictor", predictor="p", switch_delay=0.06)
+    with pytest.raises(ValueError, match="skip_idle"):
+        RecoveryConfig(plan_pieces=6, skip_idle=False)
 
 
 def test_a_plan_policy_chooses_the_whole_plan_and_keeps_its_switch(tmp_path):

@@ -193,7 +193,7 @@ class RecoveryConfig(BaseModel):
         "chosen at each switch-on (AssistedWalk)",
     )
     total_steps: int = Field(
-        1_000_000, ge=1, description="environment steps (50 Hz; with plans, plans)"
+        1_000_000, ge=1, description="environment steps (50 Hz; with plans, plans chosen)"
     )
     n_envs: int = Field(8, ge=1, le=256, description="env copies stepped in one process")
     n_steps: int = ppo_field("n_steps", 256)
@@ -211,6 +211,8 @@ class RecoveryConfig(BaseModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> RecoveryConfig:
+        if self.plan_pieces and not self.skip_idle:
+            raise ValueError("plan_pieces needs skip_idle: each training step is then one plan")
         if self.switch_delay and self.switch != "push":
             raise ValueError("switch_delay applies to switch 'push' only")
         if self.switch == "predictor" and self.predictor is None:

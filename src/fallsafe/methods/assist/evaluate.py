@@ -284,7 +284,8 @@ def falls_on_training_pushes(
 ) -> dict[str, Any]:
     """Falls over `episodes` episodes of the policy's own training distribution (one push
     each; the same seeds give the same pushes), with the device idle and with the policy
-    acting from the push: does the policy prevent falls the human alone would have?"""
+    acting from the push (after its `switch_delay`): does the policy prevent falls the
+    human alone would have?"""
     from fallsafe.control import ZeroController
     from fallsafe.learn.policy import load_policy
     from fallsafe.tasks.assisted_walk import AssistedWalk, load_human

@@ -9,7 +9,9 @@ uniform over 360 deg and magnitude uniform in [`push_min`, `push_max`] N, or, wi
 factor uniform in `push_scale` (pushes where the human's own recovery is marginal, where
 a device can change the outcome); the device acts from the
 push's onset (`switch: push`), which is where a predictor that fires at once would turn
-it on, or from the predictor's firing (`switch: predictor` with `predictor` set).
+it on, or `switch_delay` s after it (a push detector of that latency), or from the
+predictor's firing (`switch: predictor` with `predictor` set). The device decides its
+torques as it goes, or with `plan_pieces` chooses one torque plan at each switch-on.
 MLP 64 x 64 (thesis); checkpoints every `checkpoint_every` iterations and resumes.
 """
 
