@@ -54,13 +54,20 @@ def test_ctrl_c_ends_the_workers_at_once_and_prints_one_line(tmp_path, to_group)
     assert time.perf_counter() - start < 20.0
     assert run.returncode == 130, err
     assert len(err.strip().splitlines()) == 1 and "interrupted" in err, err
-    for _ in range(50):
-        left = subprocess.run(["pgrep", "-g", str(run.pid)], capture_output=True, text=True)
+    left = _group_left(run.pid, seconds=5.0)
+    assert not left, f"processes left: {left}"
+    assert not (tmp_path / "r" / "region.json").exists()
+
+
+def _group_left(group: int, seconds: float) -> list[str]:
+    """The processes still in process group `group` after waiting up to `seconds` for it
+    to empty."""
+    for _ in range(int(seconds / 0.1)):
+        left = subprocess.run(["pgrep", "-g", str(group)], capture_output=True, text=True)
         if not left.stdout.strip():
             break
         time.sleep(0.1)
-    assert not left.stdout.strip(), f"processes left: {left.stdout.split()}"
-    assert not (tmp_path / "r" / "region.json").exists()
+    return left.stdout.split()
 
 
 def test_an_unreachable_ray_address_is_one_line_within_seconds(capfd):
@@ -123,9 +130,5 @@ def test_a_killed_command_leaves_no_worker_running(tmp_path, sig):
     assert len(workers.stdout.split()) >= 3, workers.stdout  # the command and two workers
     os.kill(run.pid, sig)
     run.wait(timeout=60)
-    for _ in range(100):
-        left = subprocess.run(["pgrep", "-g", str(run.pid)], capture_output=True, text=True)
-        if not left.stdout.strip():
-            break
-        time.sleep(0.1)
-    assert not left.stdout.strip(), f"processes left: {left.stdout.split()}"
+    left = _group_left(run.pid, seconds=10.0)
+    assert not left, f"processes left: {left}"
