@@ -255,6 +255,14 @@ def profile(x: np.ndarray, delay: float = 0.0):
     return act
 
 
+def direction_sector(start) -> int:
+    """The 45-degree sector (0-7, centred on 0, 45, ... deg) of a start's push direction."""
+    import numpy as np
+
+    deg = float(np.degrees(start[0].pushes[0].direction)) % 360.0
+    return int(((deg + 22.5) % 360.0) // 45)
+
+
 def profiles_that_save(study: Authority, falling: list, evaluations: int, delay: float) -> int:
     """How many of the `falling` starts one open-loop profile each (CMA-ES over SEGMENTS x
     both hips, at most `evaluations` rollouts, popsize 10) saves."""
@@ -340,14 +348,10 @@ def profile_generalisation(episodes: int, evaluations: int, length: float = 8.0)
         "neighbours": reach,
     }
 
-    def sector(start) -> int:
-        deg = float(np.degrees(start[0].pushes[0].direction)) % 360.0
-        return int(((deg + 22.5) % 360.0) // 45)
-
     train = study.starts(length, [2000 + k for k in range(100)])
     tables = {}
     for k in range(8):
-        group = [s for s in train if sector(s) == k]
+        group = [s for s in train if direction_sector(s) == k]
 
         def cost(x, group=group):
             runs = [study.rollout(s, profile(x, SENSED_DELAY)) for s in group]
@@ -367,7 +371,7 @@ def profile_generalisation(episodes: int, evaluations: int, length: float = 8.0)
         tables[k] = best[1]
     by_sector = {}
     for k in range(8):
-        mine = [(s, f) for s, f in zip(starts, fell, strict=True) if sector(s) == k]
+        mine = [(s, f) for s, f in zip(starts, fell, strict=True) if direction_sector(s) == k]
         with_profile = sum(study.rollout(s, profile(tables[k], SENSED_DELAY))[0] for s, _ in mine)
         by_sector[f"{45 * k}"] = {
             "episodes": len(mine),
@@ -492,8 +496,7 @@ def device_authority(
     result["open_loop_by_start"] = {"falls": len(falling), **by_start}
     sectors: dict[int, list] = {}
     for start in falling:
-        deg = float(np.degrees(start[0].pushes[0].direction)) % 360.0
-        sectors.setdefault(int(((deg + 22.5) % 360.0) // 45), []).append(start)
+        sectors.setdefault(direction_sector(start), []).append(start)
     per_sector = {}
     for sector, group in sorted(sectors.items()):
 
