@@ -119,6 +119,39 @@ def test_imitation_brings_each_actor_to_its_own_contacts_actions():
         assert torch.equal(value, untouched[name])
 
 
+def _edge_after_imitation(reach: float, steps: int) -> float:
+    """How close to the box's edge actor 3 acts after imitating edge actions."""
+    torch.manual_seed(0)
+    net = new_mixture(MODEL, actor_reach=reach)
+    batch = _batch(64, reward=0.5, done=True, contact=3)
+    # Exploration beyond the edge of the box that did well: shortest leg, longest stopper.
+    batch.action[:] = torch.tensor([-1.1, 1.1, 1.1])
+    opt = torch.optim.Adam(net.actors.parameters(), lr=1e-3)
+    for _ in range(steps):
+        imitate(net, opt, batch)
+    with torch.no_grad():
+        acted = net.unit_action(batch.obs, 3)
+    return float((acted - batch.action.clamp(-1.0, 1.0)).abs().max())
+
+
+def test_an_actor_with_reach_above_one_acts_at_the_box_edge_that_a_tanh_only_nears():
+    torch.set_num_threads(1)
+    assert _edge_after_imitation(1.25, 300) < 1e-6  # clipped onto the edge exactly
+    assert _edge_after_imitation(1.0, 300) > 1e-4  # a tanh in [-1, 1] only nears it
+
+
+def test_actions_beyond_the_reach_are_clipped_to_the_box():
+    net = new_mixture(MODEL, actor_reach=1.5)
+    with torch.no_grad():
+        net.actors[4][-2].bias.fill_(100.0)  # saturate every output
+    obs = observe(FallState(0.2, 3.0, 0.16, contact=1), MODEL)
+    contact, action, _ = net.act(obs, np.eye(N_CONTACTS)[4] > 0)
+    assert contact == 4
+    np.testing.assert_allclose(action, MODEL.action_high(4), rtol=1e-6)
+    with pytest.raises(ValueError, match="actor_reach"):
+        new_mixture(MODEL, actor_reach=0.5)
+
+
 def test_act_respects_the_contact_graph_and_the_action_box():
     net = new_mixture(MODEL)
     state = FallState(0.2, 3.0, 0.16, contact=4)  # on the knees: elbows, hands or head

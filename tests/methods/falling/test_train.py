@@ -1,12 +1,14 @@
+import copy
 import json
 
+import numpy as np
 import pytest
 import torch
 
 from fallsafe.errors import FallsafeError
 from fallsafe.methods.falling.config import FallingConfig
 from fallsafe.methods.falling.mixture import OBS_DIM, MixtureOfActorCritics
-from fallsafe.methods.falling.train import FallingTraining
+from fallsafe.methods.falling.train import FallingTraining, Learner
 
 TINY = dict(
     dp_tuples=300,
@@ -63,3 +65,27 @@ def test_checkpoint_rules(tmp_path):
     other = FallingConfig(iterations=3, updates_per_iteration=3, **TINY)
     with pytest.raises(FallsafeError, match="another config"):
         FallingTraining(other, tmp_path, resume=True, log=lambda _: None).run()
+
+
+def test_exploration_keeps_noise_beyond_the_box_for_the_actor_and_acts_inside_it(tmp_path):
+    config = FallingConfig(
+        iterations=1, actor_reach=1.5, action_noise=1.0, dp_tuples=0, rollouts_per_iteration=20,
+        eval_states=1, planner={"theta2_points": 3, "r2_points": 1, "dr_points": 1},
+    )  # fmt: skip
+    run = FallingTraining(config, tmp_path, log=lambda _: None)
+    torch.manual_seed(0)
+    learner = Learner(config, run.model)
+    acted: list[np.ndarray] = []
+    transition = run.model.transition
+    run.model = copy.copy(run.model)
+    object.__setattr__(
+        run.model,
+        "transition",
+        lambda s, c, a: (acted.append((c, np.asarray(a))), transition(s, c, a))[1],
+    )
+    run.explore(learner, np.random.default_rng(0))
+    stored = learner.buffer.action[: learner.buffer.size]
+    assert (np.abs(stored) > 1.0).mean() > 0.1 and np.abs(stored).max() <= 1.5
+    for c, a in acted:
+        assert np.all(a >= run.model.action_low(c) - 1e-6)
+        assert np.all(a <= run.model.action_high(c) + 1e-6)

@@ -33,6 +33,12 @@ class FallingConfig(BaseModel):
     temperature: float = Field(5.0, ge=0, description="initial Boltzmann temperature")
     temperature_iterations: int = Field(250, ge=1, description="iterations to reach 0")
     action_noise: float = Field(0.2, ge=0, description="Gaussian std on [-1, 1] actions")
+    actor_reach: float = Field(
+        1.0,
+        ge=1,
+        description="actor outputs are tanh times this, clipped to the action box "
+        "(above 1: the box's edge without a saturated tanh)",
+    )
     dp_tuples: int = Field(5000, ge=0, description="transitions from DP plans to start with")
     teacher_updates: int = Field(
         0, ge=0, description="minibatch steps of the actors imitating those DP transitions first"

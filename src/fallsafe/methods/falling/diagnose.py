@@ -3,8 +3,11 @@ its critics, decision by decision, measured against the planner's values.
 
 At each decision of the policy's own fall from a state s, the planner gives Q(s, c, a),
 the fall score of making contact c with action a and planning the rest, over its grid
-(`DynamicProgrammingPlanner.action_values`). With Q*(s, c) = max over the grid of
-Q(s, c, a):
+(`DynamicProgrammingPlanner.action_values`). Scored in one query, the grid's values share
+the planner's memo (a state-grid cell holds the value of the first state met in it), and
+the best of many such values is optimistic: up to 0.03 above what the same action scores
+alone. So each contact's best `RESCORED` grid actions are scored again, one query each, as
+the policy's own action is, and with Q*(s, c) the best of those:
 
 - choice loss = max_c Q*(s, c) - Q*(s, c_policy): what choosing the policy's contact costs
   when both then act as well as the planner;
@@ -34,6 +37,14 @@ from fallsafe.methods.falling.mixture import MixtureOfActorCritics, observe
 from fallsafe.methods.falling.planner import DynamicProgrammingPlanner
 from fallsafe.methods.falling.train import policy_fall
 
+RESCORED = 3  # grid actions per contact scored again alone
+CONTENDER_MARGIN = 0.05  # contacts this far below the best grid value cannot be best alone
+
+
+def _alone(planner: DynamicProgrammingPlanner, state, contact: int, action: np.ndarray) -> float:
+    """Q(s, c, a) in a query of its own."""
+    return float(planner.action_values(state, action[None], np.array([contact]))[2][0])
+
 
 def diagnose(
     net: MixtureOfActorCritics,
@@ -52,10 +63,17 @@ def diagnose(
     for start in sample_initial_states(np.random.default_rng(seed), states):
         fall = policy_fall(net, model, start)
         for stage, state in enumerate(fall.states):
-            contacts, _, q = planner.action_values(state)
-            best = {int(c): float(q[contacts == c].max()) for c in np.unique(contacts)}
+            contacts, actions, q = planner.action_values(state)
             chosen, action = fall.contacts[stage], fall.actions[stage]
-            _, _, q_policy = planner.action_values(state, action[None], np.array([chosen]))
+            best = {}
+            for c in np.unique(contacts):
+                mine = np.flatnonzero(contacts == c)
+                if q[mine].max() < q.max() - CONTENDER_MARGIN and c != chosen:
+                    best[int(c)] = float(q[mine].max())  # far behind: no need to rescore
+                    continue
+                top = mine[np.argsort(-q[mine], kind="stable")[:RESCORED]]
+                best[int(c)] = max(_alone(planner, state, int(c), actions[i]) for i in top)
+            q_policy = _alone(planner, state, chosen, action)
             with torch.no_grad():
                 values = net.values(torch.as_tensor(observe(state, model))[None])[0].numpy()
             planner_contact = max(best, key=best.get)
@@ -65,7 +83,7 @@ def diagnose(
                     "policy_contact": CONTACT_NAMES[chosen],
                     "planner_contact": CONTACT_NAMES[planner_contact],
                     "choice_loss": best[planner_contact] - best[chosen],
-                    "action_loss": best[chosen] - float(q_policy[0]),
+                    "action_loss": best[chosen] - q_policy,
                     "critic_error": [float(values[c]) - v for c, v in best.items()],
                 }
             )

@@ -7,8 +7,11 @@ and acts with the actor of the highest: the discrete contact plan is the choice 
 critic, the continuous control is the actor's output.
 
 Networks (tanh): critics share their first hidden layer of 32 and each has a second of 32;
-actors have three hidden layers of 128. Actor outputs pass a tanh and are scaled to the
-contact's action box.
+actors have three hidden layers of 128. Actor outputs pass a tanh times `actor_reach`
+and are clipped to [-1, 1], then scaled to the contact's action box: with a reach above
+1 an actor reaches the box's edge (where the best stoppers often lie: the longest, with
+the leg shortened most) with its tanh unsaturated, so learning does not stall short of
+it.
 
 Learning (`update`):
 - critic target  y = r                                   at the end of a fall,
@@ -60,11 +63,15 @@ class MixtureOfActorCritics(nn.Module):
         action_high: np.ndarray,
         critic_hidden: int = 32,
         actor_hidden: tuple[int, ...] = (128, 128, 128),
+        actor_reach: float = 1.0,
     ) -> None:
         super().__init__()
         action_low, action_high = np.asarray(action_low), np.asarray(action_high)
         if action_low.shape != action_high.shape or action_low.ndim != 2:
             raise ValueError("action_low and action_high must both be (n_contacts, action_dim)")
+        if not actor_reach >= 1.0:
+            raise ValueError(f"actor_reach must be at least 1, got {actor_reach}")
+        self.actor_reach = float(actor_reach)
         self.n, self.action_dim = action_low.shape
         self.register_buffer("low", torch.as_tensor(action_low, dtype=torch.float32))
         self.register_buffer("high", torch.as_tensor(action_high, dtype=torch.float32))
@@ -86,7 +93,11 @@ class MixtureOfActorCritics(nn.Module):
             return nn.Sequential(*layers)
 
         self.actors = nn.ModuleList(actor() for _ in range(self.n))
-        self.config = {"critic_hidden": critic_hidden, "actor_hidden": list(actor_hidden)}
+        self.config = {
+            "critic_hidden": critic_hidden,
+            "actor_hidden": list(actor_hidden),
+            "actor_reach": self.actor_reach,
+        }
 
     def values(self, obs: torch.Tensor) -> torch.Tensor:
         """(B, n) critic values."""
@@ -94,8 +105,13 @@ class MixtureOfActorCritics(nn.Module):
         return torch.cat([head(h) for head in self.critic_heads], dim=1)
 
     def unit_actions(self, obs: torch.Tensor) -> torch.Tensor:
-        """(B, n, action_dim) actor outputs in [-1, 1]."""
-        return torch.stack([a(obs) for a in self.actors], dim=1)
+        """(B, n, action_dim) actor outputs in [-actor_reach, actor_reach], before clipping
+        (the actors learn on these)."""
+        return self.actor_reach * torch.stack([a(obs) for a in self.actors], dim=1)
+
+    def unit_action(self, obs: torch.Tensor, contact: int) -> torch.Tensor:
+        """(B, action_dim) actor `contact`'s actions in [-1, 1], as acted on."""
+        return (self.actor_reach * self.actors[contact](obs)).clamp(-1.0, 1.0)
 
     def scale(self, unit: torch.Tensor, contact: torch.Tensor | int) -> torch.Tensor:
         low, high = self.low[contact], self.high[contact]
@@ -111,7 +127,7 @@ class MixtureOfActorCritics(nn.Module):
         x = torch.as_tensor(obs, dtype=torch.float32)[None]
         values = self.values(x)[0].numpy()
         contact = int(np.argmax(np.where(allowed, values, -np.inf)))
-        unit = self.actors[contact](x)[0]
+        unit = self.unit_action(x, contact)[0]
         return contact, self.scale(unit, contact).numpy().astype(float), values
 
     # -- files ------------------------------------------------------------------------------
@@ -140,6 +156,7 @@ class MixtureOfActorCritics(nn.Module):
                 blob["high"],
                 blob["config"]["critic_hidden"],
                 tuple(blob["config"]["actor_hidden"]),
+                blob["config"].get("actor_reach", 1.0),  # files from before the setting
             )
             net.load_state_dict(blob["state"])
         except Exception as err:

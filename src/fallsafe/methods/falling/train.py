@@ -48,10 +48,10 @@ from fallsafe.methods.falling.planner import DynamicProgrammingPlanner
 EVAL_SEED = 2017  # the curve's initial states, shared by every run
 
 
-def new_mixture(model: AbstractFallModel) -> MixtureOfActorCritics:
+def new_mixture(model: AbstractFallModel, actor_reach: float = 1.0) -> MixtureOfActorCritics:
     low = np.stack([model.action_low(c) for c in range(N_CONTACTS)])
     high = np.stack([model.action_high(c) for c in range(N_CONTACTS)])
-    return MixtureOfActorCritics(low, high)
+    return MixtureOfActorCritics(low, high, actor_reach=actor_reach)
 
 
 def policy_fall(net: MixtureOfActorCritics, model: AbstractFallModel, state: FallState) -> FallPlan:
@@ -113,7 +113,7 @@ class Learner:
     """
 
     def __init__(self, config: FallingConfig, model: AbstractFallModel) -> None:
-        self.net = new_mixture(model)
+        self.net = new_mixture(model, config.actor_reach)
         self.target = copy.deepcopy(self.net)
         critic_params = [*self.net.critic_shared.parameters(), *self.net.critic_heads.parameters()]
         self.critic_opt = torch.optim.Adam(critic_params, lr=config.learning_rate)
@@ -213,10 +213,14 @@ class FallingTraining(TrainingRun):
                     contact = int(rng.choice(N_CONTACTS, p=p / p.sum()))
                 else:
                     contact = int(np.argmax(np.where(allowed, values, -np.inf)))
+                # The actor learns on the noisy output within its reach, the model gets it
+                # clipped to the box: beyond the edge the actor may learn to act at it.
+                reach = net.actor_reach
                 unit = np.clip(
-                    unit_all[contact] + rng.normal(0.0, self.config.action_noise, 3), -1, 1
+                    unit_all[contact] + rng.normal(0.0, self.config.action_noise, 3), -reach, reach
                 )
-                action = net.scale(torch.as_tensor(unit), contact).numpy().astype(float)
+                acted = torch.as_tensor(np.clip(unit, -1.0, 1.0))
+                action = net.scale(acted, contact).numpy().astype(float)
                 reward, nxt, done, _ = model.transition(state, contact, action)
                 learner.buffer.add(
                     obs,
