@@ -89,3 +89,25 @@ def test_exploration_keeps_noise_beyond_the_box_for_the_actor_and_acts_inside_it
     for c, a in acted:
         assert np.all(a >= run.model.action_low(c) - 1e-6)
         assert np.all(a <= run.model.action_high(c) + 1e-6)
+
+
+def test_action_noise_falls_to_its_final_value_over_the_run(tmp_path):
+    spread = {}
+    for iteration in (0, 100):
+        config = FallingConfig(
+            iterations=100, action_noise=0.3, action_noise_final=0.03, dp_tuples=0,
+            rollouts_per_iteration=20, eval_states=1,
+            planner={"theta2_points": 3, "r2_points": 1, "dr_points": 1},
+        )  # fmt: skip
+        run = FallingTraining(config, tmp_path / str(iteration), log=lambda _: None)
+        run.iteration = iteration
+        torch.manual_seed(0)
+        learner = Learner(config, run.model)
+        run.explore(learner, np.random.default_rng(0))
+        b = learner.buffer
+        with torch.no_grad():
+            mean = learner.net.unit_actions(torch.from_numpy(b.obs[: b.size]))
+        taken = mean[torch.arange(b.size), torch.from_numpy(b.contact[: b.size])].numpy()
+        spread[iteration] = float(np.std(b.action[: b.size] - taken))
+    assert spread[0] == pytest.approx(0.3, rel=0.25)
+    assert spread[100] == pytest.approx(0.03, rel=0.25)

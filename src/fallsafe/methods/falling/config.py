@@ -33,6 +33,12 @@ class FallingConfig(BaseModel):
     temperature: float = Field(5.0, ge=0, description="initial Boltzmann temperature")
     temperature_iterations: int = Field(250, ge=1, description="iterations to reach 0")
     action_noise: float = Field(0.2, ge=0, description="Gaussian std on [-1, 1] actions")
+    action_noise_final: float | None = Field(
+        None,
+        ge=0,
+        description="std at the last iteration, reached linearly from action_noise "
+        "(none: constant)",
+    )
     actor_reach: float = Field(
         1.0,
         ge=1,

@@ -2,7 +2,8 @@
 
 Per iteration: K falls from Gaussian initial states, the contact chosen by a Boltzmann
 draw over the allowed critics (temperature falling linearly to 0 over the first
-`temperature_iterations`, greedy after), Gaussian noise on the chosen actor's action;
+`temperature_iterations`, greedy after), Gaussian noise on the chosen actor's action
+(constant, or falling linearly to `action_noise_final` over the run);
 their transitions join a replay buffer that starts with `dp_tuples` transitions of the
 dynamic-programming planner's plans (which the actors first imitate for `teacher_updates`
 steps, when set); then `updates_per_iteration` minibatch steps of the min-backup critics
@@ -194,9 +195,18 @@ class FallingTraining(TrainingRun):
         c = self.config
         return max(0.0, c.temperature * (1.0 - self.iteration / c.temperature_iterations))
 
+    def action_noise(self) -> float:
+        c = self.config
+        if c.action_noise_final is None:
+            return c.action_noise
+        return c.action_noise + (c.action_noise_final - c.action_noise) * (
+            self.iteration / c.iterations
+        )
+
     def explore(self, learner: Learner, rng: np.random.Generator) -> list[float]:
         """K exploratory falls into the buffer; their scores."""
         net, model, temp = learner.net, self.model, self.temperature()
+        noise = self.action_noise()
         scores = []
         for state in self.initial_states(rng, self.config.rollouts_per_iteration):
             rewards, done = [], False
@@ -216,9 +226,7 @@ class FallingTraining(TrainingRun):
                 # The actor learns on the noisy output within its reach, the model gets it
                 # clipped to the box: beyond the edge the actor may learn to act at it.
                 reach = net.actor_reach
-                unit = np.clip(
-                    unit_all[contact] + rng.normal(0.0, self.config.action_noise, 3), -reach, reach
-                )
+                unit = np.clip(unit_all[contact] + rng.normal(0.0, noise, 3), -reach, reach)
                 acted = torch.as_tensor(np.clip(unit, -1.0, 1.0))
                 action = net.scale(acted, contact).numpy().astype(float)
                 reward, nxt, done, _ = model.transition(state, contact, action)
@@ -299,6 +307,7 @@ class FallingTraining(TrainingRun):
                     "explore_mean_reward": float(np.mean(scores)),
                     "critic_loss": float(np.mean([s["critic_loss"] for s in stats])),
                     "temperature": self.temperature(),
+                    "action_noise": self.action_noise(),
                     **self.evaluate(learner.net),
                 }
                 self.curve.append(row)
