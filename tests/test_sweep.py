@@ -9,7 +9,7 @@ from fallsafe.sweep import SweepConfig, run_sweep
 
 TINY_FALLING = dict(
     iterations=2, updates_per_iteration=5, eval_every=2, checkpoint_every=2, dp_tuples=300,
-    eval_states=20,
+    teacher_updates=20, eval_states=20,
     planner={"theta2_points": 7, "r2_points": 2, "dr_points": 2, "state_points": 21},
 )  # fmt: skip
 

@@ -276,7 +276,9 @@ def test_ctrl_c_during_training_names_the_last_checkpoint(monkeypatch, capsys, t
     monkeypatch.setattr(falling.FallingTraining, "save", save_then_interrupt)
     out = tmp_path / "run"
     argv = ["train", "falling", "--iterations", "2", "--config", str(tmp_path / "c.yaml")]
-    (tmp_path / "c.yaml").write_text("checkpoint_every: 1\ndp_tuples: 10\neval_states: 2\n")
+    (tmp_path / "c.yaml").write_text(
+        "checkpoint_every: 1\ndp_tuples: 10\nteacher_updates: 5\neval_states: 2\n"
+    )
     with pytest.raises(SystemExit) as exit_info:
         main([*argv, "--out", str(out)])
     assert exit_info.value.code == 130

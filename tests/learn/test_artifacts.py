@@ -208,7 +208,7 @@ def test_a_manifest_names_the_code_each_part_of_a_resumed_run_ran_on(tmp_path, m
 
     tiny = dict(
         updates_per_iteration=5, eval_every=2, checkpoint_every=2, dp_tuples=300,
-        eval_states=20,
+        teacher_updates=20, eval_states=20,
         planner={"theta2_points": 7, "r2_points": 2, "dr_points": 2, "state_points": 21},
     )  # fmt: skip
     monkeypatch.setattr(run_module, "versions", lambda: {"fallsafe": "first"})

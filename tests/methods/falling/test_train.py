@@ -12,6 +12,7 @@ from fallsafe.methods.falling.train import FallingTraining, Learner
 
 TINY = dict(
     dp_tuples=300,
+    teacher_updates=20,
     eval_states=40,
     planner={"theta2_points": 7, "r2_points": 2, "dr_points": 2, "state_points": 21},
 )
@@ -69,8 +70,9 @@ def test_checkpoint_rules(tmp_path):
 
 def test_exploration_keeps_noise_beyond_the_box_for_the_actor_and_acts_inside_it(tmp_path):
     config = FallingConfig(
-        iterations=1, actor_reach=1.5, action_noise=1.0, dp_tuples=0, rollouts_per_iteration=20,
-        eval_states=1, planner={"theta2_points": 3, "r2_points": 1, "dr_points": 1},
+        iterations=1, actor_reach=1.5, action_noise=1.0, dp_tuples=0, teacher_updates=0,
+        rollouts_per_iteration=20, eval_states=1,
+        planner={"theta2_points": 3, "r2_points": 1, "dr_points": 1},
     )  # fmt: skip
     run = FallingTraining(config, tmp_path, log=lambda _: None)
     torch.manual_seed(0)
@@ -96,6 +98,7 @@ def test_action_noise_falls_to_its_final_value_over_the_run(tmp_path):
     for iteration in (0, 100):
         config = FallingConfig(
             iterations=100, action_noise=0.3, action_noise_final=0.03, dp_tuples=0,
+            teacher_updates=0,
             rollouts_per_iteration=20, eval_states=1,
             planner={"theta2_points": 3, "r2_points": 1, "dr_points": 1},
         )  # fmt: skip
@@ -111,3 +114,9 @@ def test_action_noise_falls_to_its_final_value_over_the_run(tmp_path):
         spread[iteration] = float(np.std(b.action[: b.size] - taken))
     assert spread[0] == pytest.approx(0.3, rel=0.25)
     assert spread[100] == pytest.approx(0.03, rel=0.25)
+
+
+def test_imitating_the_planner_without_its_transitions_is_refused():
+    with pytest.raises(ValueError, match="teacher_updates needs dp_tuples > 0"):
+        FallingConfig(dp_tuples=0, teacher_updates=10)
+    FallingConfig(dp_tuples=0, teacher_updates=0)  # starting from nothing is fine

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
 class PlannerGrid(BaseModel):
@@ -40,14 +40,14 @@ class FallingConfig(BaseModel):
         "(none: constant)",
     )
     actor_reach: float = Field(
-        1.0,
+        1.25,
         ge=1,
         description="actor outputs are tanh times this, clipped to the action box "
         "(above 1: the box's edge without a saturated tanh)",
     )
     dp_tuples: int = Field(5000, ge=0, description="transitions from DP plans to start with")
     teacher_updates: int = Field(
-        0, ge=0, description="minibatch steps of the actors imitating those DP transitions first"
+        5000, ge=0, description="minibatch steps of the actors imitating those DP transitions first"
     )
     buffer_size: int = Field(100_000, ge=100, description="replay buffer, transitions")
     initial_mean: tuple[float, float, float] = Field(
@@ -63,3 +63,12 @@ class FallingConfig(BaseModel):
     eval_every: int = Field(50, ge=1, description="iterations between curve evaluations")
     checkpoint_every: int = Field(50, ge=1, description="iterations between checkpoints")
     seed: int = Field(0, ge=0, lt=2**32, description="seed")
+
+    @model_validator(mode="after")
+    def _teacher_needs_planner_tuples(self) -> FallingConfig:
+        if self.teacher_updates and not self.dp_tuples:
+            raise ValueError(
+                "teacher_updates needs dp_tuples > 0 (the actors imitate the planner's "
+                "transitions); set teacher_updates=0 to start without them"
+            )
+        return self
