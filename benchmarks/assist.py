@@ -620,6 +620,7 @@ def main() -> None:
         "wall_time_s": card["wall_time_s"],
         "falls_fraction": card["data"]["falls_fraction"],
         "cv_accuracy": m["cv_accuracy"],
+        "cv_accuracy_by_walk": m.get("cv_accuracy_by_walk"),
         "unseen_bodies": m["unseen_bodies"],
         "lead_time": m["lead_time"],
         "false_alarms": m["false_alarms"],
@@ -699,6 +700,7 @@ def main() -> None:
                     RecoveryTraining(config, r_dir, resume=(r_dir / "checkpoint").exists()).run()
                 print(f"design {name}")
                 card = json.loads((p_dir / CARD_FILE).read_text())
+                metrics = card["metrics"]
                 result["designs"][name] = {
                     "budget": {
                         "predictor_samples": card["data"]["samples"],
@@ -706,7 +708,9 @@ def main() -> None:
                             "steps"
                         ],
                     },
-                    "predictor_cv_accuracy": card["metrics"]["cv_accuracy"],
+                    "predictor_cv_accuracy": metrics["cv_accuracy"],
+                    "predictor_cv_accuracy_by_walk": metrics.get("cv_accuracy_by_walk"),
+                    "predictor_unseen_bodies_accuracy": metrics["unseen_bodies"]["accuracy"],
                     "region": region(device_region_config(r_dir, p_dir, 0.3, **common)),
                 }
         plot_overlay(

@@ -130,6 +130,7 @@ SHOWN = {
     "walking": ["survived_last_5", "mean_seconds_last_5", "mean_return_last_5"],
     "assist": [
         "cv_accuracy",
+        "cv_accuracy_by_walk",
         "unseen_bodies.accuracy",
         "unseen_bodies.precision",
         "unseen_bodies.recall",

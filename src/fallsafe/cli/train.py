@@ -310,7 +310,8 @@ def fall_predictor(make_config, out: Path | None) -> None:
     lead = m["lead_time"]["median_lead_time_s"]
     print(
         f"done in {card['wall_time_s']:.0f} s: {m['cv_accuracy']:.1%} "
-        f"cross-validated accuracy, {m['unseen_bodies']['accuracy']:.1%} on unseen bodies, "
+        f"cross-validated accuracy ({m['cv_accuracy_by_walk']:.1%} with walks held out), "
+        f"{m['unseen_bodies']['accuracy']:.1%} on unseen bodies, "
         f"median lead time {'-' if lead is None else f'{lead:.2f} s'}, "
         f"{m['false_alarms']['alarms_per_minute']:.1f} false alarms per minute -> {out}"
     )

@@ -110,6 +110,22 @@ def test_fit_cross_validates_and_separates_the_classes(fitted):
     assert np.mean(predictor.predict(x) == y) > 0.9
 
 
+def test_folds_that_hold_walks_out_do_not_score_what_the_walk_gave_away():
+    # 60 walks of 10 alike samples; each walk's label is drawn at random, so only a model
+    # that has seen the walk can tell it.
+    rng = np.random.default_rng(0)
+    centres, labels = rng.normal(0.0, 3.0, (60, 4)), rng.integers(0, 2, 60)
+    walks = np.repeat(np.arange(60), 10)
+    x = centres[walks] + rng.normal(0.0, 0.05, (600, 4))
+    y = np.where(labels[walks] == 1, FALLS, RECOVERS)
+    config = PredictorConfig(search_samples=600, cv_folds=3, workers=1, C=[10.0], gamma=[1.0])
+    _, figures = fit(x, y, config, log=lambda _: None, walks=walks)
+    assert figures["cv_accuracy"] > 0.9  # folds share walks
+    assert figures["cv_accuracy_by_walk"] < 0.7  # chance, about
+    assert len(figures["cv_accuracy_by_walk_folds"]) == 3
+    assert figures["search"]["folds"] == "walks held out"
+
+
 def test_one_reading_gets_the_pipelines_answer(fitted):
     predictor, _, x, _, _ = fitted
     batch = predictor.predict(x)

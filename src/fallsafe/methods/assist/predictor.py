@@ -375,11 +375,25 @@ def make_pipeline(C: float = 10.0, gamma: float | str = "scale"):
 
 
 def fit(
-    x: np.ndarray, y: np.ndarray, config: PredictorConfig, log=print
+    x: np.ndarray,
+    y: np.ndarray,
+    config: PredictorConfig,
+    log=print,
+    walks: np.ndarray | None = None,
 ) -> tuple[Any, dict[str, Any]]:
     """Grid search C and gamma on a subset, then `cv_folds`-fold accuracy on all samples
-    with the best, then the fit on all. Returns the pipeline and the figures."""
-    from sklearn.model_selection import GridSearchCV, StratifiedKFold, cross_val_score
+    with the best, then the fit on all. Returns the pipeline and the figures.
+
+    `walks` (each sample's walk) holds whole walks out of the search's folds and gives
+    `cv_accuracy_by_walk`: a walk's samples are a few steps apart and alike, so folds that
+    share walks (`cv_accuracy`, the thesis's protocol) partly test on what they trained on.
+    """
+    from sklearn.model_selection import (
+        GridSearchCV,
+        StratifiedGroupKFold,
+        StratifiedKFold,
+        cross_val_score,
+    )
 
     if len(np.unique(y)) < 2:
         raise FallsafeError(
@@ -388,15 +402,17 @@ def fit(
         )
     rng = np.random.default_rng(config.seed)
     subset = rng.choice(len(y), min(len(y), config.search_samples), replace=False)
-    folds = StratifiedKFold(3, shuffle=True, random_state=config.seed)
+    grouped = walks is not None
     search = GridSearchCV(
         make_pipeline(),
         {"svm__C": config.C, "svm__gamma": config.gamma},
-        cv=folds,
+        cv=(StratifiedGroupKFold if grouped else StratifiedKFold)(
+            3, shuffle=True, random_state=config.seed
+        ),
         n_jobs=config.workers or None,
     )
     start = time.perf_counter()
-    search.fit(x[subset], y[subset])
+    search.fit(x[subset], y[subset], groups=walks[subset] if grouped else None)
     best = {"C": search.best_params_["svm__C"], "gamma": search.best_params_["svm__gamma"]}
     log(f"grid search on {len(subset)} samples: best {best} ({time.perf_counter() - start:.0f} s)")
     pipeline = make_pipeline(**best)
@@ -405,12 +421,30 @@ def fit(
     log(
         f"{config.cv_folds}-fold accuracy {scores.mean():.3f} ({time.perf_counter() - start:.0f} s)"
     )
-    pipeline.fit(x, y)
-    return pipeline, {
-        "search": {"samples": int(len(subset)), "best": best, "accuracy": search.best_score_},
+    figures: dict[str, Any] = {
+        "search": {
+            "samples": int(len(subset)),
+            "best": best,
+            "accuracy": search.best_score_,
+            "folds": "walks held out" if grouped else "samples shuffled",
+        },
         "cv_accuracy": float(scores.mean()),
         "cv_accuracy_folds": [float(s) for s in scores],
     }
+    if grouped:
+        by_walk = cross_val_score(
+            pipeline,
+            x,
+            y,
+            groups=walks,
+            cv=StratifiedGroupKFold(config.cv_folds, shuffle=True, random_state=config.seed),
+            n_jobs=config.workers or None,
+        )
+        figures["cv_accuracy_by_walk"] = float(by_walk.mean())
+        figures["cv_accuracy_by_walk_folds"] = [float(s) for s in by_walk]
+        log(f"{config.cv_folds}-fold accuracy, walks held out, {by_walk.mean():.3f}")
+    pipeline.fit(x, y)
+    return pipeline, figures
 
 
 def classification_figures(predictor: FallPredictor, x: np.ndarray, y: np.ndarray) -> dict:
@@ -494,10 +528,10 @@ def train_predictor(
     start = time.perf_counter()
     rollouts = collect_rollouts(config, rollouts_needed(config), log=log)
     rng = np.random.default_rng(config.seed)
-    x, y, _ = label_samples(rollouts, config, rng)
+    x, y, walks = label_samples(rollouts, config, rng)
     log(f"{len(y)} samples from {len(rollouts.onset)} walks, {np.mean(y == FALLS):.1%} falls")
     collected = time.perf_counter() - start
-    pipeline, figures = fit(x, y, config, log)
+    pipeline, figures = fit(x, y, config, log, walks=walks)
     card: dict[str, Any] = {
         "method": "fall-predictor",
         "config": config.model_dump(),
