@@ -104,6 +104,18 @@ FAMILIES: dict[str, dict[str, str]] = {
         "record": "",
         "benchmark": "python benchmarks/assist.py",
     },
+    "recovery": {
+        "what": "The hip exoskeleton's recovery policy (thesis 4.3): PPO (MLP 64 x 64) on the "
+        "device's own delayed sensor readings, adding hip torques (30 N m at most) while the "
+        "human policy walks; the fall predictor switches it on. On the benchmark it does not "
+        "enlarge the human's stability region (docs/assist.md says why).",
+        "train": "recovery",
+        "thesis": "Thesis: the device enlarges the stability region by 35%.",
+        "evaluate": "fallsafe evaluate device --policy {name} --predictor assist/both-2d "
+        "--out runs/{slug}",
+        "record": "",
+        "benchmark": "python benchmarks/assist.py",
+    },
 }
 
 #: what a policy does, where it differs from its family's
@@ -132,12 +144,13 @@ SHOWN = {
         "cv_accuracy",
         "cv_accuracy_by_walk",
         "unseen_bodies.accuracy",
-        "unseen_bodies.precision",
-        "unseen_bodies.recall",
-        "lead_time.median_s",
-        "false_alarms.steps",
+        "unseen_bodies.precision_falls",
+        "unseen_bodies.recall_falls",
+        "lead_time.median_lead_time_s",
+        "false_alarms.alarms_per_minute",
         "prediction_time_ms",
     ],  # fmt: skip
+    "recovery": ["fell_last_5", "mean_return_last_5"],
 }
 
 TASK_SHORT = {
@@ -157,7 +170,9 @@ def _value(value: Any) -> str:
 
 def card(name: str) -> str:
     data = policies.card(name)
-    family = name.split("/")[0]
+    # A folder's family, unless its method has a family of its own (assist/ holds both the
+    # fall predictor and the recovery policy).
+    family = data.get("method") if data.get("method") in FAMILIES else name.split("/")[0]
     info = FAMILIES[family]
     task = data.get("task")
     fill = {"name": name, "slug": name.replace("/", "-"), "task_short": TASK_SHORT.get(task, "")}

@@ -116,6 +116,47 @@ def test_action_noise_falls_to_its_final_value_over_the_run(tmp_path):
     assert spread[100] == pytest.approx(0.03, rel=0.25)
 
 
+@pytest.mark.slow
+def test_keep_best_ships_the_iterate_that_scored_best_on_the_curve(tmp_path, monkeypatch):
+    # Scripted curve scores, best at iteration 4 of 8; each evaluation notes the weights.
+    scores = iter([0.5, 0.6, 0.9, 0.7, 0.4])
+    weights: dict[int, dict] = {}
+
+    def evaluate(self, net):
+        weights[len(weights) * 2] = copy.deepcopy(net.state_dict())
+        return {"policy_mean_reward": next(scores), "policy_mean_max_impulse": 0.1}
+
+    monkeypatch.setattr(FallingTraining, "evaluate", evaluate)
+    config = FallingConfig(
+        iterations=8, updates_per_iteration=2, temperature_iterations=4, eval_every=2,
+        checkpoint_every=4, keep_best=True, **TINY,
+    )  # fmt: skip
+    manifest = FallingTraining(config, tmp_path, log=lambda _: None).run()
+    assert manifest["metrics"]["policy_iteration"] == 4
+    assert manifest["metrics"]["policy_mean_reward"] == 0.9
+    shipped = MixtureOfActorCritics.load(tmp_path / "policy.pt").state_dict()
+    assert all(torch.equal(shipped[k], weights[4][k]) for k in shipped)
+    assert not all(torch.equal(shipped[k], weights[8][k]) for k in shipped)
+    # The checkpoint keeps the last iterate (to resume from) and the best one beside it.
+    learner = Learner.load(tmp_path / "checkpoint" / "model.zip")
+    assert learner.best["iteration"] == 4
+    assert all(torch.equal(learner.net.state_dict()[k], weights[8][k]) for k in shipped)
+
+
+@pytest.mark.slow
+def test_without_keep_best_the_last_iterate_ships(tmp_path, monkeypatch):
+    scores = iter([0.5, 0.9, 0.4])
+    monkeypatch.setattr(
+        FallingTraining,
+        "evaluate",
+        lambda self, net: {"policy_mean_reward": next(scores), "policy_mean_max_impulse": 0.1},
+    )
+    config = FallingConfig(iterations=4, updates_per_iteration=2, eval_every=2, **TINY)
+    manifest = FallingTraining(config, tmp_path, log=lambda _: None).run()
+    assert manifest["metrics"]["policy_iteration"] == 4
+    assert manifest["metrics"]["policy_mean_reward"] == 0.4
+
+
 def test_imitating_the_planner_without_its_transitions_is_refused():
     with pytest.raises(ValueError, match="teacher_updates needs dp_tuples > 0"):
         FallingConfig(dp_tuples=0, teacher_updates=10)

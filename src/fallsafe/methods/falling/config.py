@@ -61,6 +61,11 @@ class FallingConfig(BaseModel):
     )
     eval_states: int = Field(200, ge=1, description="fixed initial states of the curve")
     eval_every: int = Field(50, ge=1, description="iterations between curve evaluations")
+    keep_best: bool = Field(
+        False,
+        description="ship the iterate that scored best on the curve's states (its own "
+        "seed, not the benchmark's) rather than the last",
+    )
     checkpoint_every: int = Field(50, ge=1, description="iterations between checkpoints")
     seed: int = Field(0, ge=0, lt=2**32, description="seed")
 

@@ -121,6 +121,15 @@ class Learner:
         self.actor_opt = torch.optim.Adam(self.net.actors.parameters(), lr=config.learning_rate)
         self.buffer = ReplayBuffer(config.buffer_size)
         self.config = config
+        # The curve row (iteration, score) and weights of the best iterate so far (keep_best).
+        self.best: dict[str, Any] | None = None
+        self.best_net: dict[str, Any] | None = None
+
+    def consider(self, row: dict[str, Any]) -> None:
+        """Keep the net's weights if `row` (a curve evaluation of it) beats the best so far."""
+        if self.best is None or row["policy_mean_reward"] > self.best["policy_mean_reward"]:
+            self.best = dict(row)
+            self.best_net = copy.deepcopy(self.net.state_dict())
 
     def save(self, path: Path) -> None:
         torch.save(
@@ -131,6 +140,8 @@ class Learner:
                 "actor_opt": self.actor_opt.state_dict(),
                 "buffer": self.buffer.state_dict(),
                 "config": self.config.model_dump(),
+                "best": self.best,
+                "best_net": self.best_net,
             },
             path,
         )
@@ -144,6 +155,7 @@ class Learner:
         learner.critic_opt.load_state_dict(blob["critic_opt"])
         learner.actor_opt.load_state_dict(blob["actor_opt"])
         learner.buffer.load_state_dict(blob["buffer"])
+        learner.best, learner.best_net = blob.get("best"), blob.get("best_net")
         return learner
 
 
@@ -281,6 +293,7 @@ class FallingTraining(TrainingRun):
                     f"{np.mean(errors[-50:]):.3f}"
                 )
             self.curve.append({"iteration": 0, **self.evaluate(learner.net)})
+            learner.consider(self.curve[-1])
         reference = self.planner_reference()
         while self.iteration < c.iterations:
             rng = np.random.default_rng([c.seed, self.iteration])
@@ -311,6 +324,7 @@ class FallingTraining(TrainingRun):
                     **self.evaluate(learner.net),
                 }
                 self.curve.append(row)
+                learner.consider(row)
                 self.log(
                     f"iter {self.iteration}/{c.iterations}  policy reward "
                     f"{row['policy_mean_reward']:.4f} (DP {reference['dp_mean_reward']:.4f})  "
@@ -319,8 +333,11 @@ class FallingTraining(TrainingRun):
             if self.iteration % c.checkpoint_every == 0:
                 self.save(learner)
         self.save(learner)
-        learner.net.save(self.out / "policy.pt")
         final = self.curve[-1]
+        if c.keep_best and learner.best_net is not None:
+            learner.net.load_state_dict(learner.best_net)
+            final = learner.best
+        learner.net.save(self.out / "policy.pt")
         return self.write_results(
             "safe falling: the mixture of actor-critics",
             model="abstract tipping pendulum (BioloidGP figures)",
@@ -331,6 +348,7 @@ class FallingTraining(TrainingRun):
                 "eval_seed": EVAL_SEED,
                 "policy_mean_reward": final["policy_mean_reward"],
                 "policy_mean_max_impulse": final["policy_mean_max_impulse"],
+                "policy_iteration": final["iteration"],
                 **reference,
             },
         )
