@@ -6,8 +6,9 @@ or reuses given folders, then measures
 - the predictor: 6-fold cross-validated accuracy (thesis >= 94%), accuracy on unseen
   bodies, precision and recall for falls, median lead time, false alarms per minute of
   unpushed walking, time of one prediction;
-- the stability region (50 ms pelvis pushes at 30% of the left swing) of the human alone
-  and of the human wearing the device switched by its predictor (thesis: +35% area);
+- the stability region (50 ms pelvis pushes at 30% of the left swing) of the human alone,
+  of the human wearing the device switched off (its mass without its torques), and of the
+  human wearing the device switched by its predictor (thesis: +35% area);
 - with `--timing`, the region with the device for pushes at 10, 30, 60 and 90% of the
   left swing (thesis: largest at 30%, smallest at 90%), and the pelvis speed over five
   cycles around one push at each timing;
@@ -26,7 +27,9 @@ or reuses given folders, then measures
   made for one push carries to changed pushes, and per-direction profiles on pushes they
   were not fitted on (assist_generalisation.json).
 Writes benchmarks/results/assist.json (`human_alone.region`, `with_device.region`,
-`predictor.cv_accuracy`, `timing.<percent>.region`, `designs.<sensors>-<2d|3d>.region`)
+`worn_idle.region` (the device worn, switched off), `region_area_gain` over the human
+alone and `region_area_gain_over_worn_idle`, `predictor.cv_accuracy`,
+`timing.<percent>.region`, `designs.<sensors>-<2d|3d>.region`)
 and assist_*.png, with the budget and wall time of every part.
 
     python benchmarks/assist.py [--samples 50000] [--steps 600000] [--predictor DIR]
@@ -48,6 +51,7 @@ from fallsafe.methods.assist.evaluate import (
     MAGNITUDE_MAX,
     device_region_config,
     human_region_config,
+    worn_idle_region_config,
 )
 from fallsafe.methods.assist.predictor import CARD_FILE, PredictorConfig, train_predictor
 from fallsafe.methods.assist.recovery import RecoveryTraining
@@ -648,12 +652,19 @@ def main() -> None:
     common = {"directions": args.directions, "trials": args.trials}
     print("human alone, 30% of the swing")
     human = region(human_region_config(manifest["task_kwargs"].get("human_policy"), **common))
+    print("wearing the device switched off, 30% of the swing")
+    worn = region(worn_idle_region_config(policy, 0.3, **common))
     print("with the device, 30% of the swing")
     device = region(device_region_config(policy, predictor, 0.3, **common))
     result["human_alone"] = {"region": human}
+    result["worn_idle"] = {"region": worn}
     result["with_device"] = {"region": device}
     gain = device["area_N2"] / human["area_N2"] - 1 if human["area_N2"] else None
     result["region_area_gain"] = gain
+    # What the recovery policy adds, the device's mass and cuffs being the same on both sides.
+    result["region_area_gain_over_worn_idle"] = (
+        device["area_N2"] / worn["area_N2"] - 1 if worn["area_N2"] else None
+    )
     result["meets_target_gain_50pct"] = gain is not None and gain >= 0.5
     if args.timing:
         from fallsafe.methods.assist.evaluate import pelvis_speed_around_push
@@ -719,7 +730,7 @@ def main() -> None:
             "six device designs, pushes at 30% of the left swing",
         )
     plot_overlay(
-        {"human alone": human, f"with the device ({design})": device},
+        {"human alone": human, "worn, switched off": worn, f"with the device ({design})": device},
         RESULTS / "assist_region.png",
         "50 ms pelvis pushes at 30% of the left swing",
     )

@@ -59,7 +59,10 @@ def test_device_torque_saturates_at_the_designs_limit(human):
 
 
 def test_switch_off_applies_no_torque_and_push_switches_on_at_onset(human):
-    env = _env(human, switch="off")
+    # A predictor named beside another switch is not used (a recovery policy's arguments
+    # with the switch set to off: the device worn and idle).
+    env = _env(human, switch="off", predictor="no/such/predictor")
+    assert env.predictor is None
     env.reset(seed=0)
     env.step(np.ones(2))
     assert not env.device_on and np.all(env.data.ctrl[env.motors] == 0.0)

@@ -28,9 +28,10 @@ def evaluate_device_command(
     workers: int = typer.Option(None, help="processes [every core]"),
 ) -> None:
     """Measure what the hip exoskeleton buys (thesis 4.4): the stability region (50 ms
-    pelvis pushes) of the human alone and of the human wearing the device, whose recovery
-    policy its fall predictor switches on. Writes device.json (both regions in
-    region.json's shape and their areas' ratio) and device_region.png under --out.
+    pelvis pushes) of the human alone, of the human wearing the device switched off (its
+    mass without its torques) and of the human wearing the device, whose recovery policy
+    its fall predictor switches on. Writes device.json (the three regions in region.json's
+    shape and the areas' ratios) and device_region.png under --out.
 
     Your own device: --design my_device.yaml (sensors, actuation, torque_limit,
     sensor_delay, mass) trains its predictor and recovery policy under <out>/designs/
@@ -74,9 +75,15 @@ def evaluate_device_command(
             raise FallsafeError(f"--design {design}: no such file")
         policy, predictor = trained_design(load_design(design), out / "designs", samples, steps)
     report = evaluate_device(policy, out, predictor, swing, directions, trials, max_force, workers)
-    ratio = report["area_ratio"]
+
+    def change(ratio: float | None) -> str:
+        return "-" if ratio is None else f"{ratio - 1:+.0%}"
+
     print(
         f"region area: human alone {report['human_alone']['region']['area_N2']:.0f} N^2, "
+        f"worn switched off {report['worn_idle']['region']['area_N2']:.0f} N^2, "
         f"with the device {report['with_device']['region']['area_N2']:.0f} N^2 "
-        f"({'-' if ratio is None else f'{ratio - 1:+.0%}'}); wrote {out / 'device.json'}"
+        f"({change(report['area_ratio'])} over the human alone, "
+        f"{change(report['area_ratio_over_worn_idle'])} over the device switched off); "
+        f"wrote {out / 'device.json'}"
     )

@@ -206,7 +206,8 @@ class AssistedWalk(HumanWalk):
                         f"{sensors}-{actuation} design reads {size} ({predictor.history} "
                         "readings): train one for this design"
                     )
-        self.predictor = predictor
+        # Only the predictor switch reads one: a predictor given beside another switch is unused.
+        self.predictor = predictor if switch == "predictor" else None
         self.device_sensors = exo.ExoSensors(delay=sensor_delay)
         self.human_sensor = DelayedSensor()
         device = exo.ExoOptions(actuation, torque_limit, device_mass)

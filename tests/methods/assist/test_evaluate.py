@@ -28,20 +28,24 @@ def device(tmp_path_factory):
 
 
 @pytest.mark.slow
-def test_device_evaluation_writes_both_regions_and_their_ratio(device, tmp_path):
+def test_device_evaluation_writes_the_three_regions_and_their_ratios(device, tmp_path):
     policy, predictor = device
     report = evaluate_device(
         policy, tmp_path, predictor, directions=3, trials=1, magnitude_max=300.0, log=print
     )
     saved = json.loads((tmp_path / "device.json").read_text())
-    for key in ("human_alone", "with_device"):
+    for key in ("human_alone", "worn_idle", "with_device"):
         region = saved[key]["region"]
         assert len(region["max_force_N"]) == 3 and region["area_N2"] >= 0
-    assert saved["with_device"]["region"]["config"]["task"] == "fallsafe/AssistedWalk-v0"
-    assert saved["with_device"]["region"]["config"]["task_kwargs"]["switch"] == "predictor"
-    if report["human_alone"]["region"]["area_N2"]:
-        assert report["area_ratio"] == pytest.approx(
-            saved["with_device"]["region"]["area_N2"] / saved["human_alone"]["region"]["area_N2"]
+    for key, switch in (("with_device", "predictor"), ("worn_idle", "off")):
+        assert saved[key]["region"]["config"]["task"] == "fallsafe/AssistedWalk-v0"
+        assert saved[key]["region"]["config"]["task_kwargs"]["switch"] == switch
+    areas = {k: saved[k]["region"]["area_N2"] for k in ("human_alone", "worn_idle", "with_device")}
+    if areas["human_alone"]:
+        assert report["area_ratio"] == pytest.approx(areas["with_device"] / areas["human_alone"])
+    if areas["worn_idle"]:
+        assert report["area_ratio_over_worn_idle"] == pytest.approx(
+            areas["with_device"] / areas["worn_idle"]
         )
     assert (tmp_path / "device_region.png").stat().st_size > 1000
 

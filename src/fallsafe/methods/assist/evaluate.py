@@ -81,6 +81,39 @@ def device_region_config(
         episode_seconds=60.0,
         random_phase=False,
     )
+    return _worn_region_config(
+        policy, kwargs, swing_fraction, directions, trials, magnitude_max, workers
+    )
+
+
+def worn_idle_region_config(
+    policy: str | Path,
+    swing_fraction: float = 0.3,
+    directions: int = 8,
+    trials: int = 3,
+    magnitude_max: float = MAGNITUDE_MAX,
+    workers: int | None = None,
+) -> RegionConfig:
+    """The human wearing the device switched off: its mass and cuffs without its torques,
+    the baseline that isolates what the recovery policy adds."""
+    kwargs = evaluation_kwargs(policy)
+    kwargs.update(
+        switch="off", predictor=None, push_max=0.0, episode_seconds=60.0, random_phase=False
+    )
+    return _worn_region_config(
+        policy, kwargs, swing_fraction, directions, trials, magnitude_max, workers
+    )
+
+
+def _worn_region_config(
+    policy: str | Path,
+    kwargs: dict[str, Any],
+    swing_fraction: float,
+    directions: int,
+    trials: int,
+    magnitude_max: float,
+    workers: int | None,
+) -> RegionConfig:
     human = human_region_config(
         kwargs.get("human_policy"), swing_fraction, directions, trials, magnitude_max, workers
     )
@@ -128,6 +161,11 @@ def evaluate_device(
     log("the human alone ...")
     human = evaluate_region(alone).to_json()
     log(f"  max force {[round(f) for f in human['max_force_N']]} N")
+    log("the human wearing the device, switched off ...")
+    worn = evaluate_region(
+        worn_idle_region_config(policy, swing_fraction, directions, trials, magnitude_max, workers)
+    ).to_json()
+    log(f"  max force {[round(f) for f in worn['max_force_N']]} N")
     log("the human with the device ...")
     assisted = evaluate_region(device).to_json()
     log(f"  max force {[round(f) for f in assisted['max_force_N']]} N")
@@ -136,17 +174,23 @@ def evaluate_device(
         "predictor": device.task_kwargs["predictor"],
         "swing_fraction": swing_fraction,
         "human_alone": {"region": human},
+        "worn_idle": {"region": worn},
         "with_device": {"region": assisted},
-        "area_ratio": assisted["area_N2"] / human["area_N2"] if human["area_N2"] else None,
+        "area_ratio": _ratio(assisted, human),
+        "area_ratio_over_worn_idle": _ratio(assisted, worn),
     }
     out = Path(out)
     write_json(out / "device.json", report)
     plot_overlay(
-        {"human alone": human, "with device": assisted},
+        {"human alone": human, "worn, switched off": worn, "with device": assisted},
         out / "device_region.png",
         f"50 ms pelvis pushes at {swing_fraction:.0%} of the left swing",
     )
     return report
+
+
+def _ratio(region: dict[str, Any], baseline: dict[str, Any]) -> float | None:
+    return region["area_N2"] / baseline["area_N2"] if baseline["area_N2"] else None
 
 
 def _walkers(policy: str | Path, predictor: str | Path | None):
