@@ -23,8 +23,16 @@ def machine() -> dict[str, Any]:
         "python": platform.python_version(),
         "mujoco": mujoco.__version__,
         "numpy": numpy.__version__,
-        "command": " ".join([Path(sys.executable).name, *sys.argv]),
+        "command": _command(),
     }
+
+
+def _command() -> str:
+    """The command line as run from the repository root, whichever checkout ran it."""
+    script = Path(sys.argv[0])
+    if script.is_absolute():
+        script = Path("benchmarks") / script.name  # every benchmark lives in benchmarks/
+    return " ".join([Path(sys.executable).name, script.as_posix(), *sys.argv[1:]])
 
 
 REPO = Path(__file__).resolve().parents[1]
