@@ -74,13 +74,7 @@ def device_region_config(
         raise FallsafeError(
             f"recovery policy '{policy}' names no fall predictor: give one (--predictor)"
         )
-    kwargs.update(
-        switch="predictor",
-        predictor=str(predictor),
-        push_max=0.0,
-        episode_seconds=60.0,
-        random_phase=False,
-    )
+    kwargs.update(switch="predictor", predictor=str(predictor))
     return _worn_region_config(
         policy, kwargs, swing_fraction, directions, trials, magnitude_max, workers
     )
@@ -96,10 +90,7 @@ def worn_idle_region_config(
 ) -> RegionConfig:
     """The human wearing the device switched off: its mass and cuffs without its torques,
     the baseline that isolates what the recovery policy adds."""
-    kwargs = evaluation_kwargs(policy)
-    kwargs.update(
-        switch="off", predictor=None, push_max=0.0, episode_seconds=60.0, random_phase=False
-    )
+    kwargs = {**evaluation_kwargs(policy), "switch": "off", "predictor": None}
     return _worn_region_config(
         policy, kwargs, swing_fraction, directions, trials, magnitude_max, workers
     )
@@ -114,6 +105,9 @@ def _worn_region_config(
     magnitude_max: float,
     workers: int | None,
 ) -> RegionConfig:
+    """The human region protocol on AssistedWalk with `kwargs`: one push per walk, at the
+    protocol's phase, in walks long enough to settle."""
+    kwargs = {**kwargs, "push_max": 0.0, "episode_seconds": 60.0, "random_phase": False}
     human = human_region_config(
         kwargs.get("human_policy"), swing_fraction, directions, trials, magnitude_max, workers
     )
