@@ -59,8 +59,13 @@ class JobRunner:
                 initializer=_worker_start,
                 initargs=(os.getpid(),),
             )
+        # Futures of our own rather than Executor.map, whose cleanup cancels the pending
+        # ones: the pool's thread then fails to mark them broken once the workers are
+        # terminated, and prints an InvalidStateError after the command's one line.
+        futures = [self._pool.submit(fn, job) for job in jobs]
         try:
-            yield from self._pool.map(fn, jobs)
+            for future in futures:
+                yield future.result()
         except GeneratorExit:
             # The caller stopped reading: no new job starts; the running ones finish.
             self.close(cancel=True)
