@@ -26,7 +26,10 @@ or reuses given folders, then measures
   `--switch-predictor` switches the device on) and per push direction, and with
   `--policy` (assist_authority.json); with `--generalisation` (alone), how far a profile
   made for one push carries to changed pushes, and per-direction profiles on pushes they
-  were not fitted on (assist_generalisation.json).
+  were not fitted on (assist_generalisation.json); with `--random-profiles` (alone), how
+  many falls unsearched random profiles save (assist_random_profiles.json); with
+  `--predictor-features` (alone), which predictor features and labels raise its
+  accuracy, by each measure (assist_predictor_features.json).
 Writes benchmarks/results/assist.json (`human_alone.region`, `with_device.region`,
 `worn_idle.region` (the device worn, switched off), `region_area_gain` over the human
 alone and `region_area_gain_over_worn_idle`, `predictor.cv_accuracy`,
@@ -141,6 +144,116 @@ def predictor_online(
         "target_false_alarms_in_60_s": 0,
     }
     write("assist_predictor_online.json", result)
+
+
+#: the predictor feature study's variants: (name, PredictorConfig settings, peak steps:
+#: each reading's largest magnitude over that many steps appended, 0 for none)
+FEATURE_VARIANTS = (
+    ("shipped: 3 readings 0.1 s apart", {}, 0),
+    ("5 readings 0.1 s apart", {"history": 5}, 0),
+    ("6 readings 0.04 s apart", {"history": 6, "history_step": 2}, 0),
+    ("3 readings, labels: falls within 6 s", {"horizon": 6.0}, 0),
+    ("3 readings and each channel's peak over 0.3 s", {}, 15),
+)
+#: C and gamma of every variant: the shipped predictor's grid search's choice
+FEATURE_STUDY_SVM = {"C": 10.0, "gamma": 0.03}
+
+
+def predictor_features(walks: int, test_walks: int) -> None:
+    """Which feature designs and labels raise the fall predictor's accuracy, and by which
+    measure: for each of FEATURE_VARIANTS, on the same pushed walks (training bodies;
+    `walks` of them), 6-fold cross-validated accuracy with samples shuffled into folds (the
+    thesis's protocol) and with whole walks held out, and the accuracy, precision and
+    recall for falls on `test_walks` walks of unseen bodies. Writes
+    benchmarks/results/assist_predictor_features.json."""
+    import dataclasses
+
+    import numpy as np
+    from _common import write
+    from sklearn.model_selection import StratifiedGroupKFold, StratifiedKFold, cross_val_score
+
+    from fallsafe.methods.assist.predictor import (
+        PUSH_DURATION,
+        collect_rollouts,
+        label_samples,
+        make_pipeline,
+        stack_history,
+    )
+
+    start_clock = time.perf_counter()
+    longest = max(
+        settings.get("horizon", PredictorConfig().horizon) for _, settings, _ in FEATURE_VARIANTS
+    )
+    collect = PredictorConfig(horizon=longest, seed=7, workers=1)
+    train = collect_rollouts(collect, walks, log=lambda _: None)
+    test = collect_rollouts(collect, test_walks, test_bodies=True, log=lambda _: None)
+    collection_s = time.perf_counter() - start_clock
+    print(f"{walks} + {test_walks} walks collected ({collection_s:.0f} s)", flush=True)
+
+    def labelled(rollouts, config, features, seed):
+        late = rollouts.fall_time > rollouts.onset + PUSH_DURATION + config.horizon
+        relabelled = dataclasses.replace(
+            rollouts, fall_time=np.where(late, np.nan, rollouts.fall_time)
+        )
+        return label_samples(relabelled, config, np.random.default_rng(seed), features)
+
+    rows = []
+    for name, settings, peak in FEATURE_VARIANTS:
+        config = PredictorConfig(**settings)
+
+        def features(readings, config=config, peak=peak):
+            stacked = stack_history(readings, config.history, config.history_step)
+            if not peak:
+                return stacked
+            magnitude = np.abs(readings)
+            peaks = [magnitude[max(0, t - peak + 1) : t + 1].max(0) for t in range(len(readings))]
+            return np.concatenate([stacked, np.array(peaks)], axis=1)
+
+        x, y, walk = labelled(train, config, features, 0)
+        xt, yt, _ = labelled(test, config, features, 1)
+        pipeline = make_pipeline(**FEATURE_STUDY_SVM)
+        shuffled = cross_val_score(
+            pipeline, x, y, cv=StratifiedKFold(6, shuffle=True, random_state=0)
+        )
+        by_walk = cross_val_score(
+            pipeline, x, y, groups=walk, cv=StratifiedGroupKFold(6, shuffle=True, random_state=0)
+        )
+        predicted = pipeline.fit(x, y).predict(xt)
+        hits = int(np.sum((predicted == 1) & (yt == 1)))
+        rows.append(
+            {
+                "variant": name,
+                "settings": settings,
+                "peak_steps": peak,
+                "samples": int(len(y)),
+                "falls_fraction": float(y.mean()),
+                "cv_accuracy": float(shuffled.mean()),
+                "cv_accuracy_by_walk": float(by_walk.mean()),
+                "unseen_bodies": {
+                    "samples": int(len(yt)),
+                    "accuracy": float(np.mean(predicted == yt)),
+                    "precision_falls": hits / max(1, int(np.sum(predicted == 1))),
+                    "recall_falls": hits / max(1, int(np.sum(yt == 1))),
+                },
+            }
+        )
+        print(
+            f"  {name}: shuffled {shuffled.mean():.3f}, by walk {by_walk.mean():.3f}, "
+            f"unseen bodies {rows[-1]['unseen_bodies']['accuracy']:.3f}",
+            flush=True,
+        )
+    write(
+        "assist_predictor_features.json",
+        {
+            "walks": walks,
+            "test_walks": test_walks,
+            "svm": FEATURE_STUDY_SVM,
+            "variants": rows,
+            "thesis_cv_accuracy": THESIS["predictor_cv_accuracy"],
+            "budget": {"walks": walks, "test_walks": test_walks, "collection_s": collection_s},
+            "wall_time_s": time.perf_counter() - start_clock,
+        },
+    )
 
 
 #: open-loop torque profiles of the authority study: SEGMENTS pieces of SEGMENT_S seconds
@@ -394,6 +507,57 @@ def profile_generalisation(episodes: int, evaluations: int, length: float = 8.0)
     write("assist_generalisation.json", result)
 
 
+#: random-profile study: the spread of each piece's torque, as a fraction of the limit
+#: (0.05: 1.5 N m, a nudge; 0.6: as CMA-ES's first candidates)
+RANDOM_SCALES = (0.05, 0.6)
+
+
+def random_profiles(episodes: int, tries: int, length: float = 8.0) -> None:
+    """How many of `Authority`'s falling episodes some unsearched torque profile saves:
+    `tries` profiles per fall, each piece's torque drawn from N(0, scale) of the limit and
+    clipped, from the push's onset, for each scale in RANDOM_SCALES. Beside the searched
+    profiles of assist_authority.json this tells a torque plan found for a push from a
+    perturbation that happens to tip a fall decided near the boundary. Writes
+    benchmarks/results/assist_random_profiles.json."""
+    import numpy as np
+    from _common import write
+
+    start_clock = time.perf_counter()
+    study = Authority(episodes)
+
+    def idle(env, obs, t):
+        return np.zeros(env.action_space.shape)
+
+    starts = study.starts(length)
+    falling = [s for s in starts if study.rollout(s, idle)[0]]
+    limit = starts[0][0].device_torque_limit
+    result: dict = {
+        "distribution": "as assist_authority.json; profiles from the push's onset",
+        "episodes": episodes,
+        "falls_idle": len(falling),
+        "budget": {"tries_per_fall": tries, "episode_seconds": length},
+        "scales": {},
+    }
+    for scale in RANDOM_SCALES:
+        rng = np.random.default_rng(0)
+        wins = []
+        for start in falling:
+            draws = np.clip(rng.normal(0.0, scale, (tries, SEGMENTS * 2)), -1.0, 1.0)
+            wins.append(sum(not study.rollout(start, profile(x))[0] for x in draws))
+        result["scales"][f"{scale:g}"] = {
+            "torque_sd_Nm": scale * limit,
+            "falls_saved": int(sum(w > 0 for w in wins)),
+            "profiles_saving_fraction": float(np.mean(wins) / tries),
+        }
+        print(
+            f"  random profiles, sd {scale:g} of the limit: save "
+            f"{result['scales'][f'{scale:g}']['falls_saved']} of {len(falling)}",
+            flush=True,
+        )
+    result["wall_time_s"] = time.perf_counter() - start_clock
+    write("assist_random_profiles.json", result)
+
+
 def device_authority(
     policy: Path | None,
     predictors: list[Path],
@@ -579,6 +743,20 @@ def main() -> None:
         help="only how far profiles made for one push carry to changed pushes, and "
         "per-direction profiles out of sample (assist_generalisation.json)",
     )
+    parser.add_argument(
+        "--predictor-features",
+        action="store_true",
+        help="only which predictor features and labels raise its accuracy, by each "
+        "measure (assist_predictor_features.json)",
+    )
+    parser.add_argument("--feature-walks", type=int, default=700)
+    parser.add_argument(
+        "--random-profiles",
+        action="store_true",
+        help="only how many falls unsearched random torque profiles save, beside the "
+        "authority study's searched ones (assist_random_profiles.json)",
+    )
+    parser.add_argument("--random-tries", type=int, default=30, help="profiles per fall")
     parser.add_argument("--authority-episodes", type=int, default=100)
     parser.add_argument("--authority-evaluations", type=int, default=120)
     parser.add_argument(
@@ -595,6 +773,12 @@ def main() -> None:
         from fallsafe.tasks.assisted_walk import SHIPPED_PREDICTOR
 
         args.switch_predictor = [shipped(SHIPPED_PREDICTOR)]
+    if args.predictor_features:
+        predictor_features(args.feature_walks, max(1, args.feature_walks * 3 // 7))
+        return
+    if args.random_profiles:
+        random_profiles(args.authority_episodes, args.random_tries)
+        return
     if args.generalisation:
         profile_generalisation(args.authority_episodes, args.authority_evaluations)
         return

@@ -52,6 +52,16 @@ def test_samples_after_the_push_take_the_walks_label_and_stop_at_the_fall():
     assert np.sum(after & falling) == 10  # 15 steps before the fall, 10 drawn
 
 
+def test_samples_take_their_features_from_a_given_map_of_the_readings():
+    config = PredictorConfig(per_rollout=5, window=0.1, window_start=0.0, history=3)
+    x, y, which = label_samples(
+        _rollouts(), config, np.random.default_rng(0), features=lambda r: 2.0 * r[:, :1]
+    )
+    assert x.shape[1] == 1  # the map's one column, not the config's three readings
+    after = x[:, 0] >= 4.0 - 1e-9  # twice each sample's time
+    assert np.all((x[after, 0] < 4.2) & (y[after] == (which[after] == 0)))
+
+
 @pytest.fixture(scope="module")
 def config():
     return PredictorConfig(bodies="default", horizon=2.0)

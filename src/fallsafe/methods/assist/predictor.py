@@ -29,6 +29,7 @@ from __future__ import annotations
 import json
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -184,16 +185,24 @@ def stack_history(features: np.ndarray, history: int, step: int) -> np.ndarray:
 
 
 def label_samples(
-    rollouts: Rollouts, config: PredictorConfig, rng: np.random.Generator
+    rollouts: Rollouts,
+    config: PredictorConfig,
+    rng: np.random.Generator,
+    features: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(features, labels, rollout index) of the samples drawn from `rollouts`: after the
     push, `per_rollout` steps from the window (before any fall) with the rollout's label;
-    before it, `unpushed_fraction` of the samples labelled 'recovers'."""
+    before it, `unpushed_fraction` of the samples labelled 'recovers'. `features` maps a
+    walk's readings (T, k) to its per-step samples (default: `stack_history` as the
+    config says)."""
     x, y, which = [], [], []
     pushed = config.per_rollout
     unpushed = int(round(pushed * config.unpushed_fraction / (1 - config.unpushed_fraction)))
     for i, (readings, times) in enumerate(zip(rollouts.features, rollouts.times, strict=True)):
-        feats = stack_history(readings, config.history, config.history_step)
+        if features is None:
+            feats = stack_history(readings, config.history, config.history_step)
+        else:
+            feats = features(readings)
         onset, fall = rollouts.onset[i], rollouts.fall_time[i]
         start = onset + config.window_start
         end = min(start + config.window, fall if np.isfinite(fall) else np.inf)
