@@ -26,8 +26,9 @@ or reuses given folders, then measures
   `--switch-predictor` switches the device on) and per push direction, and with
   `--policy` (assist_authority.json); with `--generalisation` (alone), how far a profile
   made for one push carries to changed pushes, and per-direction profiles on pushes they
-  were not fitted on (assist_generalisation.json); with `--random-profiles` (alone), how
-  many falls unsearched random profiles save (assist_random_profiles.json); with
+  were not fitted on (assist_generalisation.json); with `--device-effect` (alone), how
+  far the device's torque moves a hip against the person's servo and how many falls
+  unsearched random profiles save (assist_device_effect.json); with
   `--predictor-features` (alone), which predictor features and labels raise its
   accuracy, by each measure (assist_predictor_features.json).
 Writes benchmarks/results/assist.json (`human_alone.region`, `with_device.region`,
@@ -507,55 +508,106 @@ def profile_generalisation(episodes: int, evaluations: int, length: float = 8.0)
     write("assist_generalisation.json", result)
 
 
-#: random-profile study: the spread of each piece's torque, as a fraction of the limit
-#: (0.05: 1.5 N m, a nudge; 0.6: as CMA-ES's first candidates)
+#: the device-effect study's random profiles: the spread of each piece's torque, as a
+#: fraction of the limit (0.05: a nudge; 0.6: as CMA-ES's first candidates)
 RANDOM_SCALES = (0.05, 0.6)
+#: its hip study: the full torque on one hip for this long, this far into a walk
+NUDGE_S, NUDGE_AT = 0.3, 3.0
 
 
-def random_profiles(episodes: int, tries: int, length: float = 8.0) -> None:
-    """How many of `Authority`'s falling episodes some unsearched torque profile saves:
-    `tries` profiles per fall, each piece's torque drawn from N(0, scale) of the limit and
-    clipped, from the push's onset, for each scale in RANDOM_SCALES. Beside the searched
-    profiles of assist_authority.json this tells a torque plan found for a push from a
-    perturbation that happens to tip a fall decided near the boundary. Writes
-    benchmarks/results/assist_random_profiles.json."""
+def device_effect(episodes: int, tries: int, walks: int = 3, length: float = 8.0) -> None:
+    """What the device's torque does to the person. (1) Against the walking policy's hip
+    servo: the full torque, each sign on each hip for NUDGE_S s of an unpushed walk
+    (`walks` seeds), the largest change of that hip's angle and of the person's own servo
+    torque there against the same walk with the device idle. (2) On `Authority`'s falling
+    episodes, how many some unsearched profile saves: `tries` per fall, each piece's torque
+    drawn from N(0, scale) of the limit and clipped, from the push's onset, for each scale
+    in RANDOM_SCALES; beside the searched profiles of assist_authority.json this tells a
+    plan made for a push from a perturbation that tips a fall decided near the boundary.
+    Writes benchmarks/results/assist_device_effect.json."""
     import numpy as np
     from _common import write
 
+    from fallsafe.tasks.assisted_walk import AssistedWalk
+
     start_clock = time.perf_counter()
     study = Authority(episodes)
+    env = AssistedWalk(
+        switch="always", push_max=0.0, episode_seconds=NUDGE_AT + 1.5,
+        human=study.human, human_options=study.options,
+    )  # fmt: skip
+    m = env.model
+    hinges = [m.joint(m.actuator_trnid[i, 0]).name for i in env.motors]
+    angle = [m.jnt_qposadr[m.joint(h).id] for h in hinges]
+    servos = [m.actuator(f"{h.removeprefix('exo_')}_servo").id for h in hinges]
+
+    def walk(seed: int, hip: int, sign: float) -> tuple[np.ndarray, np.ndarray]:
+        env.reset(seed=seed, options={"pushes": []})
+        angles, torques = [], []
+        while True:
+            action = np.zeros(len(hinges))
+            if NUDGE_AT <= env.data.time < NUDGE_AT + NUDGE_S:
+                action[hip] = sign
+            _, _, fell, truncated, _ = env.step(action)
+            angles.append(env.data.qpos[angle[hip]])
+            torques.append(env.data.actuator_force[servos[hip]])
+            if fell or truncated:
+                return np.degrees(angles), np.array(torques)
+
+    nudges: dict = {}
+    for hip, name in enumerate(hinges):
+        for sign in (1.0, -1.0):
+            change, pushback = [], []
+            for seed in range(walks):
+                idle_angles, idle_torques = walk(seed, hip, 0.0)
+                angles, torques = walk(seed, hip, sign)
+                n = min(len(angles), len(idle_angles))
+                change.append(float(np.abs(angles[:n] - idle_angles[:n]).max()))
+                pushback.append(float(np.abs(torques[:n] - idle_torques[:n]).max()))
+            nudges[f"{name}{'+' if sign > 0 else '-'}"] = {
+                "hip_angle_change_deg": change,
+                "servo_torque_change_Nm": pushback,
+            }
+    result: dict = {
+        "hip": {
+            "torque_Nm": env.device_torque_limit,
+            "seconds": NUDGE_S,
+            "walks": walks,
+            "by_hip_and_sign": nudges,
+            "hip_angle_change_deg_max": max(
+                max(v["hip_angle_change_deg"]) for v in nudges.values()
+            ),
+        },
+        "random_profiles": {
+            "distribution": "as assist_authority.json; profiles from the push's onset",
+            "episodes": episodes,
+            "budget": {"tries_per_fall": tries, "episode_seconds": length},
+            "scales": {},
+        },
+    }
+    largest = result["hip"]["hip_angle_change_deg_max"]
+    print(f"  the full torque moves a hip by up to {largest:.1f} deg")
 
     def idle(env, obs, t):
         return np.zeros(env.action_space.shape)
 
-    starts = study.starts(length)
-    falling = [s for s in starts if study.rollout(s, idle)[0]]
-    limit = starts[0][0].device_torque_limit
-    result: dict = {
-        "distribution": "as assist_authority.json; profiles from the push's onset",
-        "episodes": episodes,
-        "falls_idle": len(falling),
-        "budget": {"tries_per_fall": tries, "episode_seconds": length},
-        "scales": {},
-    }
+    falling = [s for s in study.starts(length) if study.rollout(s, idle)[0]]
+    result["random_profiles"]["falls_idle"] = len(falling)
     for scale in RANDOM_SCALES:
         rng = np.random.default_rng(0)
         wins = []
         for start in falling:
             draws = np.clip(rng.normal(0.0, scale, (tries, SEGMENTS * 2)), -1.0, 1.0)
             wins.append(sum(not study.rollout(start, profile(x))[0] for x in draws))
-        result["scales"][f"{scale:g}"] = {
-            "torque_sd_Nm": scale * limit,
+        result["random_profiles"]["scales"][f"{scale:g}"] = {
+            "torque_sd_Nm": scale * env.device_torque_limit,
             "falls_saved": int(sum(w > 0 for w in wins)),
             "profiles_saving_fraction": float(np.mean(wins) / tries),
         }
-        print(
-            f"  random profiles, sd {scale:g} of the limit: save "
-            f"{result['scales'][f'{scale:g}']['falls_saved']} of {len(falling)}",
-            flush=True,
-        )
+        saved = result["random_profiles"]["scales"][f"{scale:g}"]["falls_saved"]
+        print(f"  random profiles, sd {scale:g} of the limit: save {saved} of {len(falling)}")
     result["wall_time_s"] = time.perf_counter() - start_clock
-    write("assist_random_profiles.json", result)
+    write("assist_device_effect.json", result)
 
 
 def device_authority(
@@ -751,10 +803,10 @@ def main() -> None:
     )
     parser.add_argument("--feature-walks", type=int, default=700)
     parser.add_argument(
-        "--random-profiles",
+        "--device-effect",
         action="store_true",
-        help="only how many falls unsearched random torque profiles save, beside the "
-        "authority study's searched ones (assist_random_profiles.json)",
+        help="only what the device's torque does: how far it moves a hip against the "
+        "person's servo, and how many falls random profiles save (assist_device_effect.json)",
     )
     parser.add_argument("--random-tries", type=int, default=30, help="profiles per fall")
     parser.add_argument("--authority-episodes", type=int, default=100)
@@ -776,8 +828,8 @@ def main() -> None:
     if args.predictor_features:
         predictor_features(args.feature_walks, max(1, args.feature_walks * 3 // 7))
         return
-    if args.random_profiles:
-        random_profiles(args.authority_episodes, args.random_tries)
+    if args.device_effect:
+        device_effect(args.authority_episodes, args.random_tries)
         return
     if args.generalisation:
         profile_generalisation(args.authority_episodes, args.authority_evaluations)
