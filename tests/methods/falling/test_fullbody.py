@@ -42,6 +42,22 @@ def test_ik_realises_the_stopper_geometry(robot, tip):
     assert set(solution.targets) == set(SAGITTAL_JOINTS)
 
 
+def test_ik_gives_up_early_on_an_unreachable_stopper_with_the_best_pose_met(robot):
+    model, q = robot
+    ik = StopperIK(model, max_iterations=40)
+    pivot = tuple(model.site(s).id for s in ("left_toe", "right_toe"))
+    tips = tuple(model.site(s).id for s in TIPS[0])
+    leg, theta2, r2 = ik.geometry(q, pivot, tips)
+    solution = ik.solve(q, pivot, tips, leg, theta2, 3.0 * r2)  # arms three times as long
+    assert solution.error > 0.05 and solution.iterations < 40
+    # The reported error is the returned pose's own.
+    got_leg, got_theta2, got_r2 = ik.geometry(solution.qpos, pivot, tips)
+    # The residual's norm does not depend on the leg's direction.
+    reach = np.hypot(got_r2 * np.cos(got_theta2) - 3.0 * r2 * np.cos(theta2),
+                     got_r2 * np.sin(got_theta2) - 3.0 * r2 * np.sin(theta2))  # fmt: skip
+    assert np.hypot(reach, got_leg - leg) == pytest.approx(solution.error, abs=1e-6)
+
+
 def test_abstract_state_of_the_standing_robot():
     fall = FullBodyFall(SCENARIOS["two_feet"])
     import mujoco

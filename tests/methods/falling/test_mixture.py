@@ -174,3 +174,27 @@ def test_save_load_round_trip_and_bad_file(tmp_path):
         MixtureOfActorCritics.load(tmp_path / "bad.pt")
     with pytest.raises(FallsafeError, match="does not exist"):
         MixtureOfActorCritics.load(tmp_path / "missing.pt")
+
+
+@pytest.mark.parametrize("reach", [1.0, 1.5])
+def test_the_numpy_copy_decides_as_the_network_and_keeps_its_weights(reach):
+    torch.manual_seed(0)
+    net = new_mixture(MODEL, actor_reach=reach)
+    greedy = net.greedy()
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        obs = rng.normal(size=OBS_DIM).astype(np.float32)
+        allowed = rng.random(N_CONTACTS) < 0.5
+        allowed[rng.integers(N_CONTACTS)] = True
+        contact, action, values = net.act(obs, allowed)
+        same_contact, same_action, same_values = greedy.act(obs, allowed)
+        assert same_contact == contact
+        np.testing.assert_allclose(same_action, action, atol=1e-5)
+        np.testing.assert_allclose(same_values, values, atol=1e-5)
+    # Training the network afterwards leaves the copy as it was.
+    before = greedy.act(obs, allowed)[1]
+    with torch.no_grad():
+        for p in net.parameters():
+            p.add_(1.0)
+    assert np.array_equal(greedy.act(obs, allowed)[1], before)
+    assert not np.allclose(net.act(obs, allowed)[1], before)

@@ -60,8 +60,9 @@ def diagnose(
     grid = grid or PlannerGrid()
     planner = DynamicProgrammingPlanner.on_grid(grid, model)
     rows: list[dict[str, Any]] = []
+    greedy = net.greedy()
     for start in sample_initial_states(np.random.default_rng(seed), states):
-        fall = policy_fall(net, model, start)
+        fall = policy_fall(greedy, model, start)
         for stage, state in enumerate(fall.states):
             contacts, actions, q = planner.action_values(state)
             chosen, action = fall.contacts[stage], fall.actions[stage]

@@ -50,9 +50,10 @@ def compare_abstract(
     model = model or AbstractFallModel()
     grid = grid or PlannerGrid()
     starts = sample_initial_states(np.random.default_rng(seed), states)
+    greedy = net.greedy()
     policy_rewards, policy_impulses, dp_rewards, dp_impulses, dp_s = [], [], [], [], []
     for s in starts:
-        fall = policy_fall(net, model, s)
+        fall = policy_fall(greedy, model, s)
         policy_rewards.append(fall.reward)
         policy_impulses.append(fall.max_impulse)
         plan = DynamicProgrammingPlanner.on_grid(grid, model).plan(s)
@@ -62,7 +63,7 @@ def compare_abstract(
     obs = [observe(s, model) for s in starts[:200]]
     start = time.perf_counter()
     for o, s in zip(obs, starts, strict=False):
-        net.act(o, model.graph[s.contact])
+        greedy.act(o, model.graph[s.contact])
     policy_ms = (time.perf_counter() - start) / len(obs) * 1e3
     p, d = np.array(policy_rewards), np.array(dp_rewards)
     return {
@@ -94,9 +95,10 @@ def _full_body_controllers(
     torch.set_num_threads(1)
     model = AbstractFallModel()
     planner = DynamicProgrammingPlanner.on_grid(grid or PlannerGrid(), model)
+    greedy = net.greedy()
 
     def policy(s):
-        contact, action, _ = net.act(observe(s, model), model.graph[s.contact])
+        contact, action, _ = greedy.act(observe(s, model), model.graph[s.contact])
         return contact, action
 
     return model, [("unplanned", None), ("dp", planner.act), ("policy", policy)]

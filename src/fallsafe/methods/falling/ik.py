@@ -14,6 +14,7 @@ x-z plane.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -49,6 +50,7 @@ class StopperIK:
         damping: float = 0.005,
         max_iterations: int = 12,
         tolerance: float = 1e-3,
+        patience: int = 3,
     ) -> None:
         self.model = model
         self.data = mujoco.MjData(model)
@@ -57,17 +59,21 @@ class StopperIK:
         self.qadr = np.array([model.joint(j).qposadr[0] for j in joints])
         self.limits = np.array([model.jnt_range[model.joint(j).id] for j in joints])
         self.damping, self.max_iterations, self.tolerance = damping, max_iterations, tolerance
+        self.patience = patience
         self._jac = np.zeros((3, model.nv))
+        self._xz = np.array([0, 2])  # the sagittal plane's rows of world vectors
+        self._damping_eye = damping**2 * np.eye(3)
         self._root = 1  # the floating base's body: its subtree COM is the robot's
 
     def _point(self, sites: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-        """Mean world position and translational Jacobian (3, nv) of some sites."""
+        """Mean world position and sagittal Jacobian (x and z rows, the solved joints'
+        columns) of some sites."""
         pos, jac = np.zeros(3), np.zeros((3, self.model.nv))
         for s in sites:
             mujoco.mj_jacSite(self.model, self.data, self._jac, None, s)
             pos += self.data.site_xpos[s]
             jac += self._jac
-        return pos / len(sites), jac / len(sites)
+        return pos / len(sites), jac[self._xz][:, self.dofs] / len(sites)
 
     def geometry(
         self, qpos: np.ndarray, pivot_sites: tuple[int, ...], tip_sites: tuple[int, ...]
@@ -95,32 +101,43 @@ class StopperIK:
         theta2: float,
         r2: float,
     ) -> IKResult:
+        """Damped least squares from `qpos`, until the residual is below `tolerance`, or
+        `patience` steps in a row have not bettered the best (the target lies beyond the
+        joints' reach: the steps then oscillate, so more of them only cost time), or after
+        `max_iterations`; the best configuration met."""
         m, d = self.model, self.data
         q = qpos.copy()
-        err_norm, iterations = np.inf, 0
+        best_q, best_err, stalled = q.copy(), np.inf, 0
+        iterations = 0
         for iterations in range(1, self.max_iterations + 1):  # noqa: B007
             d.qpos[:] = q
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
-            com = d.subtree_com[self._root].copy()
+            com = d.subtree_com[self._root]
             mujoco.mj_jacSubtreeCom(m, d, self._jac, self._root)
-            j_com = self._jac[[0, 2]][:, self.dofs]
+            j_com = self._jac[self._xz][:, self.dofs]
             pivot, j_pivot = self._point(pivot_sites)
             tip, j_tip = self._point(tip_sites)
-            j_pivot, j_tip = j_pivot[[0, 2]][:, self.dofs], j_tip[[0, 2]][:, self.dofs]
-            a, b = (com - pivot)[[0, 2]], (tip - com)[[0, 2]]
-            length = np.hypot(*a)
-            phi = np.arctan2(a[0], a[1])
-            direction = np.array([np.sin(phi + theta2), np.cos(phi + theta2)])
-            residual = np.concatenate([b - r2 * direction, [length - leg_length]])
-            err_norm = float(np.linalg.norm(residual))
-            if err_norm < self.tolerance:
+            a, b = (com - pivot)[self._xz], (tip - com)[self._xz]
+            length = math.hypot(a[0], a[1])
+            phi = math.atan2(a[0], a[1])
+            sin, cos = math.sin(phi + theta2), math.cos(phi + theta2)
+            residual = np.array([b[0] - r2 * sin, b[1] - r2 * cos, length - leg_length])
+            err = math.sqrt(residual @ residual)
+            if err < best_err:
+                best_q, best_err, stalled = q.copy(), err, 0
+            else:
+                stalled += 1
+            if err < self.tolerance or stalled >= self.patience:
                 break
             j_a = j_com - j_pivot
             j_phi = (a[1] * j_a[0] - a[0] * j_a[1]) / length**2
-            j_dir = np.outer([np.cos(phi + theta2), -np.sin(phi + theta2)], j_phi)
-            jac = np.vstack([j_tip - j_com - r2 * j_dir, (a / length) @ j_a])
-            step = jac.T @ np.linalg.solve(jac @ jac.T + self.damping**2 * np.eye(3), residual)
+            jac = np.empty((3, len(self.dofs)))
+            jac[:2] = j_tip - j_com
+            jac[0] -= r2 * cos * j_phi
+            jac[1] += r2 * sin * j_phi
+            jac[2] = (a[0] * j_a[0] + a[1] * j_a[1]) / length
+            step = jac.T @ np.linalg.solve(jac @ jac.T + self._damping_eye, residual)
             q[self.qadr] = np.clip(q[self.qadr] - step, self.limits[:, 0], self.limits[:, 1])
-        targets = {j: float(q[a]) for j, a in zip(self.joints, self.qadr, strict=True)}
-        return IKResult(qpos=q, targets=targets, error=err_norm, iterations=iterations)
+        targets = {j: float(best_q[a]) for j, a in zip(self.joints, self.qadr, strict=True)}
+        return IKResult(qpos=best_q, targets=targets, error=best_err, iterations=iterations)

@@ -130,6 +130,10 @@ class MixtureOfActorCritics(nn.Module):
         unit = self.unit_action(x, contact)[0]
         return contact, self.scale(unit, contact).numpy().astype(float), values
 
+    def greedy(self) -> GreedyMixture:
+        """`act` on a NumPy copy of the present weights (see `GreedyMixture`)."""
+        return GreedyMixture(self)
+
     # -- files ------------------------------------------------------------------------------
     def save(self, path: Path) -> None:
         torch.save(
@@ -166,6 +170,47 @@ class MixtureOfActorCritics(nn.Module):
                 f"saved by fallsafe train falling): {first}"
             ) from None
         return net
+
+
+class GreedyMixture:
+    """A mixture's greedy decision (`MixtureOfActorCritics.act`) in NumPy, on a copy of its
+    float32 weights taken when this is made: the same contact and action to float32
+    rounding, without PyTorch's per-call dispatch, which takes most of a decision's time
+    for one observation. For a fixed policy (evaluation, the full body); training changes
+    the network, not this copy."""
+
+    def __init__(self, net: MixtureOfActorCritics) -> None:
+        def weights(layer: nn.Linear) -> tuple[np.ndarray, np.ndarray]:
+            return layer.weight.detach().numpy().copy(), layer.bias.detach().numpy().copy()
+
+        self._shared = weights(net.critic_shared[0])
+        heads = [(weights(h[0]), weights(h[2])) for h in net.critic_heads]
+        self._head_w = np.stack([w for (w, _), _ in heads])  # (n, h, h)
+        self._head_b = np.stack([b for (_, b), _ in heads])
+        self._out_w = np.stack([w[0] for _, (w, _) in heads])  # (n, h)
+        self._out_b = np.array([b[0] for _, (_, b) in heads], dtype=np.float32)
+        self._actors = [[weights(m) for m in a if isinstance(m, nn.Linear)] for a in net.actors]
+        self._low, self._high = net.low.numpy().copy(), net.high.numpy().copy()
+        self._reach = np.float32(net.actor_reach)
+
+    def values(self, obs: np.ndarray) -> np.ndarray:
+        """(n,) critic values of one observation."""
+        w, b = self._shared
+        h = np.tanh(w @ obs + b)
+        h = np.tanh(self._head_w @ h + self._head_b)
+        return np.einsum("nj,nj->n", self._out_w, h) + self._out_b
+
+    def act(self, obs: np.ndarray, allowed: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+        """As `MixtureOfActorCritics.act`."""
+        obs = np.asarray(obs, dtype=np.float32)
+        values = self.values(obs)
+        contact = int(np.argmax(np.where(allowed, values, -np.inf)))
+        x = obs
+        for w, b in self._actors[contact]:
+            x = np.tanh(w @ x + b)
+        unit = np.clip(self._reach * x, -1.0, 1.0)
+        low, high = self._low[contact], self._high[contact]
+        return contact, (low + (unit + 1.0) * 0.5 * (high - low)).astype(float), values
 
 
 @dataclass

@@ -39,6 +39,7 @@ from fallsafe.methods.falling.config import FallingConfig
 from fallsafe.methods.falling.mixture import (
     OBS_DIM,
     Batch,
+    GreedyMixture,
     MixtureOfActorCritics,
     imitate,
     observe,
@@ -55,8 +56,10 @@ def new_mixture(model: AbstractFallModel, actor_reach: float = 1.0) -> MixtureOf
     return MixtureOfActorCritics(low, high, actor_reach=actor_reach)
 
 
-def policy_fall(net: MixtureOfActorCritics, model: AbstractFallModel, state: FallState) -> FallPlan:
-    """The greedy policy's fall from `state`."""
+def policy_fall(
+    net: MixtureOfActorCritics | GreedyMixture, model: AbstractFallModel, state: FallState
+) -> FallPlan:
+    """The greedy policy's fall from `state` (a `GreedyMixture` decides the same, faster)."""
 
     def decide(s: FallState) -> tuple[int, np.ndarray]:
         contact, action, _ = net.act(observe(s, model), model.graph[s.contact])
@@ -257,7 +260,8 @@ class FallingTraining(TrainingRun):
         return scores
 
     def evaluate(self, net: MixtureOfActorCritics) -> dict[str, float]:
-        falls = [policy_fall(net, self.model, s) for s in self.eval_states]
+        greedy = net.greedy()
+        falls = [policy_fall(greedy, self.model, s) for s in self.eval_states]
         return {
             "policy_mean_reward": float(np.mean([f.reward for f in falls])),
             "policy_mean_max_impulse": float(np.mean([f.max_impulse for f in falls])),
