@@ -53,3 +53,22 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def load_torch(path: str | Path, map_location: str = "cpu") -> Any:
+    """`torch.load` that runs no code from the file: tensors, plain containers and NumPy
+    arrays only (PyTorch's `weights_only`, with NumPy's arrays allowed), so that loading
+    someone else's policy cannot execute what a pickle carries. Raises what `torch.load`
+    raises on a file that holds anything else."""
+    import numpy as np
+    import torch
+
+    try:
+        from numpy._core.multiarray import _reconstruct
+    except ImportError:  # NumPy 1
+        from numpy.core.multiarray import _reconstruct  # type: ignore[no-redef]
+
+    kinds = (np.float32, np.float64, np.int32, np.int64, np.uint32, np.uint64, np.bool_)
+    allowed = [_reconstruct, np.ndarray, np.dtype, *(type(np.dtype(k)) for k in kinds)]
+    with torch.serialization.safe_globals(allowed):
+        return torch.load(path, map_location=map_location, weights_only=True)

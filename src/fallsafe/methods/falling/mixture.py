@@ -34,6 +34,7 @@ import torch
 from torch import nn
 
 from fallsafe.errors import FallsafeError
+from fallsafe.files import load_torch
 from fallsafe.methods.falling.abstract import (
     N_CONTACTS,
     AbstractFallModel,
@@ -154,7 +155,7 @@ class MixtureOfActorCritics(nn.Module):
         if not path.is_file():
             raise FallsafeError(f"falling policy '{path}' does not exist")
         try:
-            blob = torch.load(path, map_location="cpu", weights_only=False)
+            blob = load_torch(path)
             net = cls(
                 blob["low"],
                 blob["high"],

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from fallsafe.files import load_torch
 from fallsafe.learn.run import TrainingRun
 from fallsafe.methods.falling.abstract import (
     N_CONTACTS,
@@ -151,7 +152,7 @@ class Learner:
 
     @classmethod
     def load(cls, path: Path, env: Any = None, device: str = "cpu") -> Learner:
-        blob = torch.load(path, map_location=device, weights_only=False)
+        blob = load_torch(path, map_location=device)
         learner = cls(FallingConfig(**blob["config"]), AbstractFallModel())
         learner.net.load_state_dict(blob["net"])
         learner.target.load_state_dict(blob["target"])

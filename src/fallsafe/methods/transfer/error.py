@@ -25,6 +25,7 @@ import torch
 from torch import nn
 
 from fallsafe.errors import FallsafeError
+from fallsafe.files import load_torch
 
 
 class ErrorFunction(nn.Module):
@@ -152,7 +153,7 @@ class ErrorFunction(nn.Module):
     @classmethod
     def load(cls, path: str | Path) -> ErrorFunction:
         try:
-            blob = torch.load(path, map_location="cpu", weights_only=False)
+            blob = load_torch(path)
             c = blob["config"]
             fn = cls(*c["dims"], c["representation"], c["size"], tuple(c["hidden"]))
             fn.load_state_dict(blob["state"])
