@@ -61,10 +61,15 @@ def compare_abstract(
         dp_impulses.append(plan.max_impulse)
         dp_s.append(plan.planning_s)
     obs = [observe(s, model) for s in starts[:200]]
-    start = time.perf_counter()
-    for o, s in zip(obs, starts, strict=False):
-        greedy.act(o, model.graph[s.contact])
-    policy_ms = (time.perf_counter() - start) / len(obs) * 1e3
+    # The decision as shipped (NumPy) and the network's own, in interleaved rounds.
+    decision_ms: dict[str, list[float]] = {"numpy": [], "torch": []}
+    for _ in range(3):
+        for name, act in (("numpy", greedy.act), ("torch", net.act)):
+            start = time.perf_counter()
+            for o, s in zip(obs, starts, strict=False):
+                act(o, model.graph[s.contact])
+            decision_ms[name].append((time.perf_counter() - start) / len(obs) * 1e3)
+    policy_ms = min(decision_ms["numpy"])
     p, d = np.array(policy_rewards), np.array(dp_rewards)
     return {
         "states": states,
@@ -77,6 +82,7 @@ def compare_abstract(
         "policy_better_fraction": float(np.mean(p > d + 1e-9)),
         "policy_not_worse_fraction": float(np.mean(p >= d - 1e-9)),
         "policy_ms": policy_ms,
+        "policy_ms_torch": min(decision_ms["torch"]),
         "dp_ms": float(np.mean(dp_s) * 1e3),
         "dp_ms_max": float(np.max(dp_s) * 1e3),
         "policy_rewards": p.round(5).tolist(),
