@@ -274,7 +274,8 @@ class Authority:
     push 0.8-1.3 times the human-alone boundary in a random direction, seeds 1000 on) and
     rollouts from them."""
 
-    def __init__(self, episodes: int):
+    def __init__(self, episodes: int, torque_limit: float | None = None):
+        from fallsafe.bodies import exo
         from fallsafe.methods.assist.recovery import read_boundary
         from fallsafe.policies import shipped
         from fallsafe.tasks.assisted_walk import load_human
@@ -282,6 +283,7 @@ class Authority:
         self.seeds = [1000 + k for k in range(episodes)]
         self.human, self.options = load_human(None)
         self.boundary = read_boundary(str(shipped("walking/human") / "gait.json"))
+        self.torque_limit = exo.TORQUE_LIMIT if torque_limit is None else float(torque_limit)
 
     def env(self, length: float, **task: Any):
         from fallsafe.tasks.assisted_walk import AssistedWalk
@@ -289,6 +291,7 @@ class Authority:
         return AssistedWalk(
             **{"switch": "push", **task}, human=self.human, human_options=self.options,
             episode_seconds=length, push_boundary=self.boundary, push_scale=(0.8, 1.3),
+            torque_limit=self.torque_limit,
         )  # fmt: skip
 
     def starts(
@@ -515,33 +518,49 @@ RANDOM_SCALES = (0.05, 0.6)
 NUDGE_S, NUDGE_AT = 0.3, 3.0
 
 
-def device_effect(episodes: int, tries: int, walks: int = 3, length: float = 8.0) -> None:
+def device_effect(
+    episodes: int,
+    tries: int,
+    torque_limit: float | None = None,
+    walks: int = 3,
+    length: float = 8.0,
+) -> None:
     """What the device's torque does to the person. (1) Against the walking policy's hip
     servo: the full torque, each sign on each hip for NUDGE_S s of an unpushed walk
-    (`walks` seeds), the largest change of that hip's angle and of the person's own servo
-    torque there against the same walk with the device idle. (2) On `Authority`'s falling
-    episodes, how many some unsearched profile saves: `tries` per fall, each piece's torque
-    drawn from N(0, scale) of the limit and clipped, from the push's onset, for each scale
-    in RANDOM_SCALES; beside the searched profiles of assist_authority.json this tells a
-    plan made for a push from a perturbation that tips a fall decided near the boundary.
-    Writes benchmarks/results/assist_device_effect.json."""
+    (`walks` seeds), the largest change of that hip's angle and of the person's own
+    torque there (as applied, within the joint's strength), over the nudge and the 0.1 s
+    after it, against the same walk with the device idle, and whether the walk falls.
+    (2) On `Authority`'s falling episodes, how many some unsearched profile saves: `tries`
+    per fall, each piece's torque drawn from N(0, scale) of the limit and clipped, from the
+    push's onset, for each scale in RANDOM_SCALES; beside the searched profiles of
+    assist_authority.json this tells a plan made for a push from a perturbation that tips
+    a fall decided near the boundary.
+    `torque_limit` (N m; default the device's) sets the device's strength for both.
+    Writes benchmarks/results/assist_device_effect.json (another limit: its value in the
+    name)."""
     import numpy as np
     from _common import write
 
+    from fallsafe.bodies import exo
     from fallsafe.tasks.assisted_walk import AssistedWalk
 
     start_clock = time.perf_counter()
-    study = Authority(episodes)
+    study = Authority(episodes, torque_limit)
     env = AssistedWalk(
         switch="always", push_max=0.0, episode_seconds=NUDGE_AT + 1.5,
-        human=study.human, human_options=study.options,
+        human=study.human, human_options=study.options, torque_limit=study.torque_limit,
     )  # fmt: skip
     m = env.model
     hinges = [m.joint(m.actuator_trnid[i, 0]).name for i in env.motors]
     angle = [m.jnt_qposadr[m.joint(h).id] for h in hinges]
-    servos = [m.actuator(f"{h.removeprefix('exo_')}_servo").id for h in hinges]
+    # The person's own hip joints (their servos' joints): the torque applied there,
+    # after the joint's strength (`actfrcrange`) clamps what the servo asks for.
+    joints = [m.actuator_trnid[m.actuator(f"{h.removeprefix('exo_')}_servo").id, 0] for h in hinges]
+    dofs = [m.jnt_dofadr[j] for j in joints]
 
-    def walk(seed: int, hip: int, sign: float) -> tuple[np.ndarray, np.ndarray]:
+    def walk(seed: int, hip: int, sign: float) -> tuple[np.ndarray, np.ndarray, bool]:
+        """The hip's angle and the person's own torque there over the nudge and the 0.1 s
+        after it, and whether the walk fell before its end."""
         env.reset(seed=seed, options={"pushes": []})
         angles, torques = [], []
         while True:
@@ -549,24 +568,28 @@ def device_effect(episodes: int, tries: int, walks: int = 3, length: float = 8.0
             if NUDGE_AT <= env.data.time < NUDGE_AT + NUDGE_S:
                 action[hip] = sign
             _, _, fell, truncated, _ = env.step(action)
-            angles.append(env.data.qpos[angle[hip]])
-            torques.append(env.data.actuator_force[servos[hip]])
+            if NUDGE_AT <= env.data.time <= NUDGE_AT + NUDGE_S + 0.1:
+                angles.append(env.data.qpos[angle[hip]])
+                torques.append(env.data.qfrc_actuator[dofs[hip]])
             if fell or truncated:
-                return np.degrees(angles), np.array(torques)
+                return np.degrees(angles), np.array(torques), bool(fell)
 
     nudges: dict = {}
     for hip, name in enumerate(hinges):
         for sign in (1.0, -1.0):
-            change, pushback = [], []
+            change, pushback, falls = [], [], 0
             for seed in range(walks):
-                idle_angles, idle_torques = walk(seed, hip, 0.0)
-                angles, torques = walk(seed, hip, sign)
+                idle_angles, idle_torques, _ = walk(seed, hip, 0.0)
+                angles, torques, fell = walk(seed, hip, sign)
                 n = min(len(angles), len(idle_angles))
                 change.append(float(np.abs(angles[:n] - idle_angles[:n]).max()))
                 pushback.append(float(np.abs(torques[:n] - idle_torques[:n]).max()))
+                falls += fell
             nudges[f"{name}{'+' if sign > 0 else '-'}"] = {
                 "hip_angle_change_deg": change,
-                "servo_torque_change_Nm": pushback,
+                "person_torque_change_Nm": pushback,
+                "person_torque_limit_Nm": float(m.jnt_actfrcrange[joints[hip], 1]),
+                "walks_fallen": falls,
             }
     result: dict = {
         "hip": {
@@ -607,7 +630,8 @@ def device_effect(episodes: int, tries: int, walks: int = 3, length: float = 8.0
         saved = result["random_profiles"]["scales"][f"{scale:g}"]["falls_saved"]
         print(f"  random profiles, sd {scale:g} of the limit: save {saved} of {len(falling)}")
     result["wall_time_s"] = time.perf_counter() - start_clock
-    write("assist_device_effect.json", result)
+    default = torque_limit is None or study.torque_limit == exo.TORQUE_LIMIT
+    write(f"assist_device_effect{'' if default else f'_{study.torque_limit:g}Nm'}.json", result)
 
 
 def device_authority(
@@ -809,6 +833,9 @@ def main() -> None:
         "person's servo, and how many falls random profiles save (assist_device_effect.json)",
     )
     parser.add_argument("--random-tries", type=int, default=30, help="profiles per fall")
+    parser.add_argument(
+        "--torque-limit", type=float, help="with --device-effect: the device's limit, N m"
+    )
     parser.add_argument("--authority-episodes", type=int, default=100)
     parser.add_argument("--authority-evaluations", type=int, default=120)
     parser.add_argument(
@@ -829,7 +856,7 @@ def main() -> None:
         predictor_features(args.feature_walks, max(1, args.feature_walks * 3 // 7))
         return
     if args.device_effect:
-        device_effect(args.authority_episodes, args.random_tries)
+        device_effect(args.authority_episodes, args.random_tries, args.torque_limit)
         return
     if args.generalisation:
         profile_generalisation(args.authority_episodes, args.authority_evaluations)
