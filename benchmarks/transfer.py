@@ -303,7 +303,8 @@ def real_robot(folders: dict[str, list[str]], sysid_json: Path, episodes: int = 
     """Each policy on the sysid benchmark's stand-in robot (its hidden values, its contact
     model, 25 ms sensing delay) under REAL_TESTS (the load adds to the torso's mass),
     told the identified values (the nominal ones for what was not identified): distance
-    covered in 10 s (m), final yaw (deg), falls."""
+    covered in 10 s (m), final yaw (deg), falls, and the mean tracking term
+    exp(-20 |q - q_ref|) over each episode (the in-place task's score)."""
     import gymnasium as gym
 
     from fallsafe.methods.sysid.standin import SOLIMP, StandInRobot
@@ -315,7 +316,10 @@ def real_robot(folders: dict[str, list[str]], sysid_json: Path, episodes: int = 
     truth = {**StandInRobot(sysid["stand_in"]["seed"]).reveal(), "sensor_delay": 0.025}
     out: dict = {"identified": identified, "tests": REAL_TESTS, "methods": {}}
     for method, paths in folders.items():
-        rows = {name: {"distance_m": [], "yaw_deg": [], "falls": 0} for name in REAL_TESTS}
+        rows = {
+            name: {"distance_m": [], "yaw_deg": [], "tracking": [], "falls": 0}
+            for name in REAL_TESTS
+        }
         for folder in paths:
             policy, manifest = TransferPolicy.load(folder)
             env = gym.make(
@@ -329,10 +333,12 @@ def real_robot(folders: dict[str, list[str]], sysid_json: Path, episodes: int = 
                 for k in range(episodes):
                     obs, info = env.reset(seed=k, options={"params": params})
                     start = env.data.qpos[:2].copy()
-                    done = False
+                    done, tracking = False, []
                     while not done:
                         obs, _, terminated, truncated, info = env.step(policy.act(obs[None])[0])
+                        tracking.append(info["tracking"])
                         done = terminated or truncated
+                    rows[name]["tracking"].append(float(np.mean(tracking)))
                     rows[name]["distance_m"].append(
                         float(np.linalg.norm(env.data.qpos[:2] - start))
                     )
@@ -343,6 +349,7 @@ def real_robot(folders: dict[str, list[str]], sysid_json: Path, episodes: int = 
             row["distance_mean_m"] = float(np.mean(row["distance_m"]))
             row["distance_std_m"] = float(np.std(row["distance_m"]))
             row["abs_yaw_mean_deg"] = float(np.mean(np.abs(row["yaw_deg"])))
+            row["tracking_mean"] = float(np.mean(row["tracking"]))
         out["methods"][method] = rows
     return out
 
