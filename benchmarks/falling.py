@@ -137,15 +137,18 @@ def _print_scenarios(summary: dict) -> None:
 
 
 def rerun_scenarios(net: MixtureOfActorCritics, start: float) -> None:
-    """Only the full-body scenarios: falling.json's scenario entries and the plot."""
+    """Only the full-body scenarios: falling.json's scenario entries, the times per
+    decision they measure (inverse kinematics, arrest check) and the plot."""
     path = RESULTS / "falling.json"
     report = json.loads(path.read_text())
     scenarios = compare_full_body(net)
     with tempfile.TemporaryDirectory() as tmp:
         abstract = {k: report[k] for k in report if not k.startswith("scenario")}
         abstract |= {"policy_rewards": [], "dp_rewards": []}
-        write_report(Path(tmp), abstract, scenarios)
+        times = write_report(Path(tmp), abstract, scenarios)
         shutil.copy(Path(tmp) / "scenarios.png", RESULTS / "falling_scenarios.png")
+    for key in ("ik_ms", "arrest_check_ms", "dp_over_policy_time"):
+        report[key] = times[key]
     report.pop("machine", None)
     report["scenarios"] = scenarios
     report["scenario_summary"] = scenario_summary(scenarios)
