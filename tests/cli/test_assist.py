@@ -22,6 +22,7 @@ def test_recovery_rejects_bad_settings(fails, tmp_path):
 def test_evaluate_device_rejects_bad_input(fails, tmp_path):
     fails(["evaluate", "device", "--policy", str(tmp_path / "none")], "no such folder")
     fails(["evaluate", "device", "--policy", str(tmp_path), "--swing", "nan"], "--swing")
+    fails(["evaluate", "device", "--policy", str(tmp_path), "--switch", "later"], "--switch")
     fails(
         ["evaluate", "device", "--policy", str(tmp_path), "--out", str(tmp_path / "o")],
         "manifest.json",

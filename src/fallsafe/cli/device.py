@@ -26,6 +26,11 @@ def evaluate_device_command(
     trials: int = typer.Option(3, help="trials per magnitude, with initial noise"),
     max_force: float = typer.Option(2000.0, help="the search's ceiling, N"),
     workers: int = typer.Option(None, help="processes [every core]"),
+    switch: str = typer.Option(
+        "predictor",
+        help="what turns the device on: 'predictor' (the thesis's) or 'push' (each push's "
+        "onset: what the policy adds when on in time)",
+    ),
 ) -> None:
     """Measure what the hip exoskeleton buys (thesis 4.4): the stability region (50 ms
     pelvis pushes) of the human alone, of the human wearing the device switched off (its
@@ -52,6 +57,8 @@ def evaluate_device_command(
         )
     if not (math.isfinite(max_force) and 0.0 < max_force <= 1e5):
         raise FallsafeError(f"--max-force {max_force}: expected within (0, 100000] N")
+    if switch not in ("predictor", "push"):
+        raise FallsafeError(f"--switch {switch}: expected 'predictor' or 'push'")
     if workers is not None and not 1 <= workers <= MAX_WORKERS:
         raise FallsafeError(f"--workers {workers}: expected 1-{MAX_WORKERS}")
     if (policy is None) == (design is None):
@@ -74,7 +81,9 @@ def evaluate_device_command(
         if not design.is_file():
             raise FallsafeError(f"--design {design}: no such file")
         policy, predictor = trained_design(load_design(design), out / "designs", samples, steps)
-    report = evaluate_device(policy, out, predictor, swing, directions, trials, max_force, workers)
+    report = evaluate_device(
+        policy, out, predictor, swing, directions, trials, max_force, workers, switch=switch
+    )
 
     def change(ratio: float | None) -> str:
         return "-" if ratio is None else f"{ratio - 1:+.0%}"

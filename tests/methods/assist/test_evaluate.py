@@ -66,6 +66,26 @@ def test_the_default_design_uses_the_shipped_predictor(device, tmp_path):
         device_region_config(tmp_path)
 
 
+def test_switched_at_the_push_the_device_is_on_from_its_onset_without_a_predictor(device):
+    import gymnasium as gym
+
+    from fallsafe.bodies import human
+    from fallsafe.sim.push import Push
+
+    policy, _ = device
+    config = device_region_config(policy, switch="push", directions=1, trials=1)
+    assert config.task_kwargs["switch"] == "push" and config.task_kwargs["predictor"] is None
+    env = gym.make(config.task, **config.task_kwargs).unwrapped
+    env.reset(seed=0, options={"pushes": [Push(human.PELVIS, 0.0, 100.0, 0.05, 0.6)]})
+    states = []
+    while env.data.time < 0.8:
+        env.step(np.zeros(env.action_space.shape))
+        states.append((env.data.time, env.device_on))
+    assert all(on == (t >= 0.6 - 1e-9) for t, on in states)
+    with pytest.raises(FallsafeError, match="switch"):
+        device_region_config(policy, switch="later")
+
+
 def test_the_shipped_predictor_fires_on_a_fall_and_not_on_walking():
     from fallsafe.methods.assist.predictor import (
         FallPredictor,

@@ -61,10 +61,20 @@ def device_region_config(
     trials: int = 3,
     magnitude_max: float = MAGNITUDE_MAX,
     workers: int | None = None,
+    switch: str = "predictor",
 ) -> RegionConfig:
     """The human wearing the device: the recovery policy at `policy`, switched on by the
-    predictor (`predictor`, or the one its manifest names)."""
+    predictor (`predictor`, or the one its manifest names), or with `switch="push"` at
+    each push's onset (a push detector without delay: what the policy adds when it is on
+    in time)."""
     kwargs = evaluation_kwargs(policy)
+    if switch == "push":
+        kwargs.update(switch="push", switch_delay=0.0, predictor=None)
+        return _worn_region_config(
+            policy, kwargs, swing_fraction, directions, trials, magnitude_max, workers
+        )
+    if switch != "predictor":
+        raise FallsafeError(f"switch '{switch}': expected 'predictor' or 'push'")
     predictor = predictor or kwargs.get("predictor")
     if predictor is None and (kwargs.get("sensors"), kwargs.get("actuation")) == SHIPPED_DESIGN:
         from fallsafe.policies import shipped
@@ -136,13 +146,15 @@ def evaluate_device(
     magnitude_max: float = MAGNITUDE_MAX,
     workers: int | None = None,
     log=print,
+    switch: str = "predictor",
 ) -> dict[str, Any]:
-    """Both regions, their areas' ratio, device.json and an overlay plot in `out`."""
+    """The three regions, the areas' ratios, device.json and an overlay plot in `out`;
+    `switch` as `device_region_config`'s."""
     from fallsafe.files import write_json
     from fallsafe.report.region_plot import plot_overlay
 
     device = device_region_config(
-        policy, predictor, swing_fraction, directions, trials, magnitude_max, workers
+        policy, predictor, swing_fraction, directions, trials, magnitude_max, workers, switch
     )
     alone = human_region_config(
         device.task_kwargs.get("human_policy"),
@@ -166,6 +178,7 @@ def evaluate_device(
     report = {
         "policy": str(policy),
         "predictor": device.task_kwargs["predictor"],
+        "switch": switch,
         "swing_fraction": swing_fraction,
         "human_alone": {"region": human},
         "worn_idle": {"region": worn},
