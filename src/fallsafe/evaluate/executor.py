@@ -62,8 +62,8 @@ class JobRunner:
         # Futures of our own rather than Executor.map, whose cleanup cancels the pending
         # ones: the pool's thread then fails to mark them broken once the workers are
         # terminated, and prints an InvalidStateError after the command's one line.
-        futures = [self._pool.submit(fn, job) for job in jobs]
         try:
+            futures = [self._pool.submit(fn, job) for job in jobs]
             for future in futures:
                 yield future.result()
         except GeneratorExit:
