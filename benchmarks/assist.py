@@ -350,6 +350,10 @@ class Authority:
             if fell or truncated:
                 return bool(fell), float(env.data.time - t0)
 
+    def falls_idle(self, starts: list) -> list[bool]:
+        """Whether each start falls with the device idle."""
+        return [self.rollout(start, idle)[0] for start in starts]
+
     def walk(self, length: float, act, **task: Any) -> int:
         """Falls over the episodes, walked whole under `act(obs)` (a policy's own task)."""
         env, falls = self.env(length, **task), 0
@@ -361,6 +365,13 @@ class Authority:
                     falls += bool(fell)
                     break
         return falls
+
+
+def idle(env, obs, t):
+    """The open-loop controller that applies no torque."""
+    import numpy as np
+
+    return np.zeros(env.action_space.shape)
 
 
 def profile(x: np.ndarray, delay: float = 0.0):
@@ -437,11 +448,8 @@ def profile_generalisation(episodes: int, evaluations: int, length: float = 8.0)
     start_clock = time.perf_counter()
     study = Authority(episodes)
 
-    def idle(env, obs, t):
-        return np.zeros(env.action_space.shape)
-
     starts = study.starts(length)
-    fell = [study.rollout(s, idle)[0] for s in starts]
+    fell = study.falls_idle(starts)
     falling_seeds = [seed for seed, f in zip(study.seeds, fell, strict=True) if f]
     falling = [s for s, f in zip(starts, fell, strict=True) if f]
     found = saving_profiles(study, falling, evaluations, SENSED_DELAY)
@@ -450,7 +458,7 @@ def profile_generalisation(episodes: int, evaluations: int, length: float = 8.0)
     reach = {}
     for name, change in NEIGHBOURS.items():
         near = study.starts(length, saved_seeds, change)
-        idle_falls = [study.rollout(s, idle)[0] for s in near]
+        idle_falls = study.falls_idle(near)
         kept = [
             not study.rollout(s, profile(x, SENSED_DELAY))[0] for s, x in zip(near, xs, strict=True)
         ]
@@ -611,10 +619,8 @@ def device_effect(
     largest = result["hip"]["hip_angle_change_deg_max"]
     print(f"  the full torque moves a hip by up to {largest:.1f} deg")
 
-    def idle(env, obs, t):
-        return np.zeros(env.action_space.shape)
-
-    falling = [s for s in study.starts(length) if study.rollout(s, idle)[0]]
+    starts = study.starts(length)
+    falling = [s for s, f in zip(starts, study.falls_idle(starts), strict=True) if f]
     result["random_profiles"]["falls_idle"] = len(falling)
     for scale in RANDOM_SCALES:
         rng = np.random.default_rng(0)
@@ -667,9 +673,6 @@ def device_authority(
         FallPredictor.load(folder)
     study = Authority(episodes)
 
-    def idle(env, obs, t):
-        return np.zeros(env.action_space.shape)
-
     result: dict = {
         "distribution": "2D device from the push; pushes 0.8-1.3 x walking/human's "
         "human-alone boundary, every direction, 50 ms; episode seeds 1000 on",
@@ -683,10 +686,9 @@ def device_authority(
     }
     for length in seconds:
         starts = study.starts(length)
-        outcomes = [study.rollout(s, idle) for s in starts]
-        result["falls_idle"][f"{length:g}s"] = sum(f for f, _ in outcomes)
-        print(f"{length:g} s episodes: {result['falls_idle'][f'{length:g}s']} falls idle")
-    fell = [f for f, _ in outcomes]
+        fell = study.falls_idle(starts)
+        result["falls_idle"][f"{length:g}s"] = sum(fell)
+        print(f"{length:g} s episodes: {sum(fell)} falls idle")
     falling = [s for s, f in zip(starts, fell, strict=True) if f]
     length = seconds[-1]
 

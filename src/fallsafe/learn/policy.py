@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from fallsafe.errors import FallsafeError
+from fallsafe.learn.numpy_net import numpy_forward
 
 ALGORITHMS = ("PPO", "TRPO", "SAC", "TD3", "A2C")
 
@@ -44,7 +45,6 @@ def _gaussian_mlp_actor(policy) -> Callable[[np.ndarray], np.ndarray] | None:
     """The actor's layers (MLP, action mean) as a NumPy function of one float32
     observation, when `predict` would return their output clipped to the action bounds;
     None for any other policy."""
-    import torch
     from gymnasium import spaces
     from stable_baselines3.common.distributions import DiagGaussianDistribution
     from stable_baselines3.common.policies import ActorCriticPolicy
@@ -60,24 +60,7 @@ def _gaussian_mlp_actor(policy) -> Callable[[np.ndarray], np.ndarray] | None:
         and type(policy.pi_features_extractor) is FlattenExtractor
     ):
         return None
-    activations = {torch.nn.Tanh: np.tanh, torch.nn.ReLU: lambda x: np.maximum(x, 0.0)}
-    steps: list = []
-    for layer in [*policy.mlp_extractor.policy_net, policy.action_net]:
-        if type(layer) is torch.nn.Linear:
-            weight = layer.weight.detach().cpu().numpy().astype(np.float32)
-            bias = layer.bias.detach().cpu().numpy().astype(np.float32)
-            steps.append((weight, bias))
-        elif type(layer) in activations:
-            steps.append(activations[type(layer)])
-        else:
-            return None
-
-    def actor(x: np.ndarray) -> np.ndarray:
-        for step in steps:
-            x = step(x) if callable(step) else step[0] @ x + step[1]
-        return x
-
-    return actor
+    return numpy_forward([*policy.mlp_extractor.policy_net, policy.action_net])
 
 
 def load_policy(path: str | Path) -> PolicyController:

@@ -35,6 +35,7 @@ from torch import nn
 
 from fallsafe.errors import FallsafeError
 from fallsafe.files import load_torch
+from fallsafe.learn.numpy_net import numpy_forward
 from fallsafe.methods.falling.abstract import (
     N_CONTACTS,
     AbstractFallModel,
@@ -190,7 +191,7 @@ class GreedyMixture:
         self._head_b = np.stack([b for (_, b), _ in heads])
         self._out_w = np.stack([w[0] for _, (w, _) in heads])  # (n, h)
         self._out_b = np.array([b[0] for _, (_, b) in heads], dtype=np.float32)
-        self._actors = [[weights(m) for m in a if isinstance(m, nn.Linear)] for a in net.actors]
+        self._actors = [numpy_forward(a) for a in net.actors]
         self._low, self._high = net.low.numpy().copy(), net.high.numpy().copy()
         self._reach = np.float32(net.actor_reach)
 
@@ -206,10 +207,7 @@ class GreedyMixture:
         obs = np.asarray(obs, dtype=np.float32)
         values = self.values(obs)
         contact = int(np.argmax(np.where(allowed, values, -np.inf)))
-        x = obs
-        for w, b in self._actors[contact]:
-            x = np.tanh(w @ x + b)
-        unit = np.clip(self._reach * x, -1.0, 1.0)
+        unit = np.clip(self._reach * self._actors[contact](obs), -1.0, 1.0)
         low, high = self._low[contact], self._high[contact]
         return contact, (low + (unit + 1.0) * 0.5 * (high - low)).astype(float), values
 
