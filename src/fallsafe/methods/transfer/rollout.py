@@ -116,8 +116,9 @@ def evaluate_returns(
     seed: int = 0,
     max_steps: int = 1000,
 ) -> list[float]:
-    """One deterministic episode per environment: the returns. `act` maps a batch of the
-    task's observations (with the parameters `observed` appended) to actions."""
+    """One deterministic episode per environment, until it ends (terminated, or truncated
+    where the task ends its own episodes) or after `max_steps`: the returns. `act` maps a
+    batch of the task's observations (with the parameters `observed` appended) to actions."""
     envs = [gym.make(task, observed=list(observed)).unwrapped for _ in environments]
     obs = np.array(
         [env.reset(seed=seed + i, options={"params": values})[0]
@@ -130,7 +131,7 @@ def evaluate_returns(
             break
         actions = act(obs)
         for i in np.flatnonzero(alive):
-            o, r, terminated, _, _ = envs[i].step(actions[i])
+            o, r, terminated, truncated, _ = envs[i].step(actions[i])
             obs[i], returns[i] = o, returns[i] + r
-            alive[i] = not terminated
+            alive[i] = not (terminated or truncated)
     return returns.tolist()
