@@ -60,3 +60,22 @@ def test_suspended_the_torso_is_fixed_in_the_air():
     assert model.nq == 12
     data = _standing(model, 1.0)
     assert data.ncon == 0
+
+
+def test_the_aliengo_has_its_figures_and_its_knee_gain_sets_only_the_knees():
+    nominal = quadruped.build(figures=quadruped.ALIENGO)
+    assert nominal.body_subtreemass[1] == pytest.approx(20.637, abs=1e-3)
+    assert (nominal.actuator_forcerange[:, 1] == 44.4).all()
+    params = quadruped.ALIENGO_PARAMETERS
+    assert sum(p.observable for p in params) == 17 and len(params) == 27
+    model = quadruped.build(figures=quadruped.ALIENGO)
+    quadruped.apply(model, nominal, {"kp_knee": 120.0, "RL_thigh_mass": 0.7}, params)
+    knees = [model.actuator(f"{leg}_knee_servo").id for leg in quadruped.LEGS]
+    others = [i for i in range(model.nu) if i not in knees]
+    assert (model.actuator_gainprm[knees, 0] == 120.0).all()
+    assert (model.actuator_biasprm[knees, 1] == -120.0).all()
+    assert (model.actuator_gainprm[others, 0] == quadruped.ALIENGO.kp).all()
+    assert model.body("RL_thigh").mass[0] == pytest.approx(0.7)
+    assert model.body("FR_thigh").mass[0] == pytest.approx(0.639)
+    quadruped.apply(model, nominal, {"torque_limit": 40.0}, params)
+    assert (model.actuator_forcerange[:, 1] == 40.0).all()  # the servos' own limit

@@ -92,12 +92,21 @@ def apply_to_model(
         elif target is Target.TORQUE_LIMIT:
             limited = model.jnt_actfrclimited.astype(bool) & hinges
             model.jnt_actfrcrange[limited] = [-value, value]
-            servos = set(servo_actuators(model).tolist())
+            servo_ids = servo_actuators(model)
+            # A servo limited by its own force range (the quadrupeds') has that as its limit.
+            capped = servo_ids[model.actuator_forcelimited[servo_ids].astype(bool)]
+            model.actuator_forcerange[capped] = [-value, value]
+            servos = set(servo_ids.tolist())
             for i in range(model.nu):
                 if i not in servos:
                     model.actuator_ctrlrange[i] = [-value, value]
         elif target in (Target.PD_KP, Target.PD_KD):
-            for i in servo_actuators(model):
+            servos = (
+                _ids(model, mujoco.mjtObj.mjOBJ_ACTUATOR, parameter.selector, name)
+                if parameter.selector
+                else servo_actuators(model)
+            )
+            for i in servos:
                 if target is Target.PD_KP:
                     model.actuator_gainprm[i, 0] = value
                     model.actuator_biasprm[i, 1] = -value

@@ -60,8 +60,8 @@ class Parameter:
     bounds: tuple[float, float]
     observable: bool
     description: str = ""
-    #: names of the bodies (mass targets) or joints (damping, friction) it acts on; empty:
-    #: every body, or every hinge joint
+    #: names of the bodies (mass targets), joints (damping, friction) or servo actuators
+    #: (gains) it acts on; empty: every body, every hinge joint or every servo
     selector: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:

@@ -17,6 +17,7 @@ WALKER_GETUP = "fallsafe/WalkerGetUp-v1"
 HUMANOID_OFF_PLANE = "fallsafe/HumanoidOffPlane-v0"
 QUADRUPED_IN_PLACE = "fallsafe/QuadrupedInPlace-v0"
 QUADRUPED_WALK = "fallsafe/QuadrupedWalk-v0"
+ALIENGO_WALK = "fallsafe/AliengoWalk-v0"
 
 if COMAN_STAND not in registry:
     # 5 s episodes at the default 100 Hz control.
@@ -42,6 +43,8 @@ if ASSISTIVE_TRANSFER not in registry:
 for _id, _entry in ((QUADRUPED_IN_PLACE, "QuadrupedInPlace"), (QUADRUPED_WALK, "QuadrupedWalk")):
     if _id not in registry:
         register(_id, entry_point=f"fallsafe.tasks.quadruped:{_entry}")
+if ALIENGO_WALK not in registry:
+    register(ALIENGO_WALK, entry_point="fallsafe.tasks.aliengo_walk:AliengoWalk")
 
 # Relay networks' tasks (thesis 3.3): the episode lengths of their gymnasium originals.
 # (The get-up tasks' v0, which paid forward motion lying down, is at git tag
@@ -78,6 +81,7 @@ __all__ = [
     "HUMANOID_OFF_PLANE",
     "QUADRUPED_IN_PLACE",
     "QUADRUPED_WALK",
+    "ALIENGO_WALK",
     "WALKER_GETUP",
     "WALKER_PUSHED",
     "CARTPOLE",

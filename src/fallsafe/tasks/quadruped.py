@@ -79,6 +79,14 @@ class QuadrupedTrot(PushableEnv):
     push_body = "torso"
     feet = tuple(f"{leg}_calf" for leg in quadruped.LEGS)
     episode_seconds = EPISODE_SECONDS
+    state_size = 23  # numbers `observe` returns
+    #: the robot, its parameters and their transfer ranges
+    figures: quadruped.QuadrupedFigures = quadruped.A1
+    parameters: tuple[Parameter, ...] = quadruped.PARAMETERS
+    train_ranges: Mapping[str, tuple[float, float]] = TRAIN_RANGES
+    test_ranges: Mapping[str, tuple[float, float]] = TEST_RANGES
+    stand_height = 0.283  # m, the torso's height standing on the soft ground at rest
+    fall_height = 0.14  # m, the torso's height below which the episode ends
 
     def __init__(
         self,
@@ -103,13 +111,9 @@ class QuadrupedTrot(PushableEnv):
         self.floor_solimp = None if floor_solimp is None else [float(v) for v in floor_solimp]
         self.amplitude = float(amplitude)
         self.frequency = float(frequency)
+        f = self.figures
         self._legs = [
-            Leg(
-                quadruped.THIGH_OFFSET,
-                quadruped.THIGH_LENGTH,
-                quadruped.CALF_LENGTH,
-                quadruped.leg_side(leg),
-            )
+            Leg(f.thigh_offset, f.thigh_length, f.calf_length, quadruped.leg_side(leg))
             for leg in quadruped.LEGS
         ]
         pose = quadruped.stand_pose().reshape(4, 3)
@@ -119,16 +123,19 @@ class QuadrupedTrot(PushableEnv):
         frame_skip = round(1.0 / (CONTROL_HZ * quadruped.TIMESTEP))
         self.space = self.parameter_space()
         self._observed = [self.space.get(n).name for n in observed or []]
-        super().__init__(frame_skip, "height:torso:0.14", params, init_noise, render_mode)
+        termination = f"height:torso:{self.fall_height}"
+        super().__init__(frame_skip, termination, params, init_noise, render_mode)
         self.action_space = Box(-1.0, 1.0, (12,), dtype=np.float32)
-        size = 23 + len(self._observed)
+        size = self.state_size + len(self._observed)
         self.observation_space = Box(-np.inf, np.inf, (size,), dtype=np.float32)
         self._action = np.zeros(12)
 
     @classmethod
     def parameter_space(cls) -> ParameterSpace:
         """The quadruped's parameters with their training and testing ranges."""
-        return ParameterSpace(TRAIN_RANGES, TEST_RANGES, parameters=quadruped.PARAMETERS)
+        return ParameterSpace(
+            dict(cls.train_ranges), dict(cls.test_ranges), parameters=cls.parameters
+        )
 
     def parameter(self, name: str) -> Parameter:
         return self.space.get(name)
@@ -157,7 +164,7 @@ class QuadrupedTrot(PushableEnv):
         return np.concatenate([obs, self._param_obs]).astype(self.observation_space.dtype)
 
     def build_model(self, build_params: Mapping[str, float]) -> mujoco.MjModel:
-        model = quadruped.build(elliptic_cones=self.elliptic_cones)
+        model = quadruped.build(elliptic_cones=self.elliptic_cones, figures=self.figures)
         if self.floor_solimp is not None:
             model.geom_solimp[model.geom("floor").id] = self.floor_solimp
         return model
@@ -174,7 +181,7 @@ class QuadrupedTrot(PushableEnv):
 
     def initial_qpos(self) -> np.ndarray:
         qpos = self.model.qpos0.copy()
-        qpos[2] = 0.283  # the torso's standing height
+        qpos[2] = self.stand_height
         qpos[self._qadr] = quadruped.stand_pose()
         return qpos
 

@@ -8,6 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from fallsafe.learn.ppo import LayerWidths, ppo_field
 from fallsafe.tasks import (
+    ALIENGO_WALK,
     ASSISTIVE_TRANSFER,
     CARTPOLE,
     HOPPER,
@@ -22,6 +23,7 @@ TASKS = {
     "walker2d": WALKER2D,
     "quadruped-in-place": QUADRUPED_IN_PLACE,
     "quadruped-walk": QUADRUPED_WALK,
+    "quadruped": ALIENGO_WALK,
     "assistive": ASSISTIVE_TRANSFER,
 }
 # The thesis's table: policy network and the projected error's size, per task.
@@ -31,6 +33,7 @@ NETWORK = {
     "walker2d": [64, 32],
     "quadruped-in-place": [64, 64, 64],
     "quadruped-walk": [64, 64, 64],
+    "quadruped": [64, 64, 64],
     "assistive": [64, 64],
 }
 ERROR_SIZE = {
@@ -39,6 +42,7 @@ ERROR_SIZE = {
     "walker2d": 5,
     "quadruped-in-place": 6,
     "quadruped-walk": 6,
+    "quadruped": 6,
     "assistive": 6,
 }
 # Default budgets on 2 cores (environment steps per method, EAP's error samples included).
@@ -48,6 +52,7 @@ BUDGET = {
     "walker2d": 1_000_000,
     "quadruped-in-place": 1_000_000,
     "quadruped-walk": 1_000_000,
+    "quadruped": 1_000_000,
     "assistive": 1_000_000,
 }
 # The largest return of an episode, to normalise zero-shot returns: the pendulum earns 1
@@ -59,6 +64,7 @@ MAX_RETURN = {
     "walker2d": None,
     "quadruped-in-place": None,
     "quadruped-walk": None,
+    "quadruped": None,
     "assistive": None,
 }
 
@@ -69,10 +75,17 @@ class TransferConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     task: Literal[
-        "cartpole", "hopper", "walker2d", "quadruped-in-place", "quadruped-walk", "assistive"
+        "cartpole",
+        "hopper",
+        "walker2d",
+        "quadruped-in-place",
+        "quadruped-walk",
+        "quadruped",
+        "assistive",
     ] = Field(
         "cartpole",
-        description="cartpole, hopper, walker2d, quadruped-in-place or -walk, assistive",
+        description="cartpole, hopper, walker2d, quadruped-in-place or -walk (the A1), "
+        "quadruped (the Aliengo), assistive",
     )
     method: Literal["eap", "dr", "up"] = Field("eap", description="eap, dr or up")
     total_steps: int | None = Field(None, ge=1000, description="[per-task default]")

@@ -1,0 +1,73 @@
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+import fallsafe  # noqa: F401  registers the ids
+from fallsafe.tasks import ALIENGO_WALK
+from fallsafe.tasks.aliengo_walk import TARGET_SPEED, VELOCITY_TARGET, W1, AliengoWalk
+
+
+def test_the_reference_trot_keeps_the_aliengo_up_and_the_state_has_39_numbers():
+    env = gym.make(ALIENGO_WALK)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (39,) and env.action_space.shape == (12,)
+    steps, fell = 0, False
+    while True:
+        obs, _, terminated, truncated, _ = env.step(np.zeros(12, dtype=np.float32))
+        steps, fell = steps + 1, fell or terminated
+        if terminated or truncated:
+            break
+    assert not fell and steps == 200  # 10 s at 20 Hz
+    assert np.isfinite(obs).all()
+    assert obs[-2] ** 2 + obs[-1] ** 2 == pytest.approx(1.0, abs=1e-5)  # the gait phase
+
+
+def test_an_action_is_a_joint_velocity_target_through_the_servo_damping():
+    """The servo's torque at a joint changes by kd V a with the action a there (before the
+    torque limit), and nowhere else."""
+    env = gym.make(ALIENGO_WALK, init_noise=0.0).unwrapped
+    forces = []
+    for knee_action in (0.0, 0.1):
+        env.reset(seed=0, options={"params": {"kd": 2.5}})
+        action = np.zeros(12)
+        action[2] = knee_action  # FR knee
+        env.set_control(action)
+        mujoco.mj_forward(env.model, env.data)
+        forces.append(env.data.actuator_force.copy())
+    change = forces[1] - forces[0]
+    assert change[2] == pytest.approx(2.5 * VELOCITY_TARGET * 0.1, rel=1e-6)
+    assert np.abs(np.delete(change, 2)).max() < 1e-9
+
+
+def test_walking_at_the_target_speed_pays_more_than_standing():
+    env = gym.make(ALIENGO_WALK, init_noise=0.0).unwrapped
+    env.reset(seed=0)
+    env.data.qvel[:] = 0.0
+    standing = env.reward()
+    env.data.qvel[0] = TARGET_SPEED
+    assert env.reward() - standing == pytest.approx(W1, rel=1e-6)
+
+
+def test_transfer_ranges_every_parameter_acts_and_testing_lies_outside_training():
+    space = AliengoWalk.parameter_space()
+    assert len(space.subset(True)) == 17 and len(space.names) == 27
+    env = gym.make(ALIENGO_WALK, init_noise=0.0).unwrapped
+
+    def rollout(params):
+        env.reset(seed=0, options={"params": params})
+        states = []
+        for _ in range(20):
+            env.step(np.zeros(12))
+            states.append(env.data.qpos.copy())
+        return np.array(states)
+
+    nominal = rollout({})
+    for name in space.names:
+        train, test = space.train[name], space.test[name]
+        if not space.get(name).observable:
+            assert test.high < train.low or test.low > train.high, name
+        if name == "sensor_delay":
+            continue  # changes what is observed, not the motion
+        changed = rollout({name: test.low if name == "torque_limit" else test.high})
+        assert np.abs(changed - nominal).max() > 1e-4, name
