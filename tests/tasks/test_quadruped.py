@@ -127,3 +127,21 @@ def test_another_contact_model_changes_the_motion():
     ).unwrapped
     assert other.model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
     assert np.abs(_rollout(plain, {}) - _rollout(other, {})).max() > 1e-3
+
+
+def test_following_the_reference_trot_earns_the_tracking_term():
+    """The zero residual follows the trot within the servos' lag and sag; feet held 5 cm
+    to the left of the reference score far less."""
+    env = gym.make(QUADRUPED_IN_PLACE, init_noise=0.0).unwrapped
+    scores = []
+    for left in (0.0, 1.0):
+        env.reset(seed=0)
+        tracking = []
+        for _ in range(60):
+            _, _, terminated, _, info = env.step(np.tile([0.0, left, 0.0], 4))
+            tracking.append(info["tracking"])
+            assert not terminated
+        scores.append(np.mean(tracking))
+    following, shifted = scores
+    assert following > 0.1
+    assert shifted < 0.5 * following

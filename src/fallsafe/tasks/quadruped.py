@@ -11,8 +11,9 @@ targets. Control at 20 Hz on 500 Hz physics.
 - `fallsafe/QuadrupedWalk-v0`: feet x = A sin theta, z = A max(0, cos theta); reward
   0.5 exp(-20 |q - q_ref|) + 0.6 exp(-10 |yaw|) + min(x_dot, 0.6) - 1e-3 |a|^2.
 
-q are the 12 joint angles and q_ref the IK of the reference feet, c_dot the centre of
-mass's velocity, x_dot the torso's forward speed. The walking reference lifts a foot
+q are the 12 joint angles and q_ref the IK of the reference feet (|q - q_ref| their mean
+absolute difference, rad), c_dot the centre of mass's velocity, x_dot the torso's forward
+speed. The walking reference lifts a foot
 while it moves forward (the thesis writes z = A sin(theta - pi/2), whose sign depends on
 its x axis). The state (23 numbers): gyro (3), roll, pitch, yaw (3), joint angles (12),
 feet in contact (4), gait phase in [0, 1). The sensing delay (`sensor_delay`, s) is
@@ -246,8 +247,10 @@ class QuadrupedTrot(PushableEnv):
         )
 
     def tracking(self) -> float:
-        """exp(-20 |q - q_ref|): how closely the joints follow the reference gait."""
-        error = np.linalg.norm(self.data.qpos[self._qadr] - self.reference_joints())
+        """exp(-20 |q - q_ref|), |.| the mean absolute error over the 12 joints: how
+        closely the joints follow the reference gait. (Over the 12 joints' norm instead,
+        the servos' lag and sag alone score about 0.004, and no policy earns this term.)"""
+        error = np.abs(self.data.qpos[self._qadr] - self.reference_joints()).mean()
         return float(np.exp(-20.0 * error))
 
     def _info(self) -> dict[str, Any]:
