@@ -30,7 +30,9 @@ or reuses given folders, then measures
   far the device's torque moves a hip against the person's servo and how many falls
   unsearched random profiles save (assist_device_effect.json); with
   `--predictor-features` (alone), which predictor features and labels raise its
-  accuracy, by each measure (assist_predictor_features.json).
+  accuracy, by each measure (assist_predictor_features.json); with `--switch-study
+  POLICY...` (alone), each recovery policy switched by its predictor and at each push's
+  onset, against the device switched off (assist_switch.json).
 Writes benchmarks/results/assist.json (`human_alone.region`, `with_device.region`,
 `worn_idle.region` (the device worn, switched off), `region_area_gain` over the human
 alone and `region_area_gain_over_worn_idle`, `predictor.cv_accuracy`,
@@ -782,6 +784,87 @@ def device_authority(
     write("assist_authority.json", result)
 
 
+#: what assist_switch.json compares, and how each switch reads in its runs' names
+SWITCHES = {"predictor": "switched by the predictor", "push": "switched at the push"}
+
+
+def switch_study(policies: list[str], directions: int, trials: int) -> None:
+    """What each recovery policy adds when it is switched on in time: for every policy
+    (a run folder or a shipped name), the region with the device switched by the
+    predictor and switched at each push's onset (a push detector without delay), against
+    the person alone and wearing the device switched off, both measured once (the
+    device's mass and cuffs are the same for every policy of one design). Updates
+    benchmarks/results/assist_switch.json: runs measured here replace those of the same
+    name, the others stay, each with the command that measured it."""
+    from _common import RESULTS, _command, write
+
+    from fallsafe.evaluate.region import evaluate_region
+    from fallsafe.methods.assist.evaluate import evaluation_kwargs
+    from fallsafe.policies import folder_of
+
+    start_clock = time.perf_counter()
+    folders = [folder_of(p) for p in policies]
+    designs = {}
+    for folder in folders:
+        kwargs = evaluation_kwargs(folder)  # a folder that is no recovery policy fails here
+        designs[folder] = (
+            kwargs.get("sensors"),
+            kwargs.get("actuation"),
+            kwargs.get("human_policy"),
+        )
+    if len(set(designs.values())) > 1:
+        raise FallsafeError(
+            "--switch-study compares policies of one design and walker; got "
+            + ", ".join(f"{f.name}: {d}" for f, d in designs.items())
+        )
+    common = {"directions": directions, "trials": trials}
+
+    def region(label: str, config) -> dict:
+        start = time.perf_counter()
+        r = evaluate_region(config).to_json()
+        forces = [round(f) for f in r["max_force_N"]]
+        print(
+            f"  {label}: {forces} N, {r['area_N2']:.4g} N^2 ({time.perf_counter() - start:.0f} s)"
+        )
+        return r
+
+    def gain(r: dict, baseline: dict) -> float | None:
+        return r["area_N2"] / baseline["area_N2"] - 1 if baseline["area_N2"] else None
+
+    human_policy = designs[folders[0]][2]
+    human = region("human alone", human_region_config(human_policy, **common))
+    worn = region("worn, switched off", worn_idle_region_config(folders[0], 0.3, **common))
+    path = RESULTS / "assist_switch.json"
+    previous = json.loads(path.read_text()).get("runs", {}) if path.is_file() else {}
+    runs = dict(previous)
+    for folder in folders:
+        manifest = json.loads((folder / "manifest.json").read_text())
+        for switch, words in SWITCHES.items():
+            name = f"{folder.name}, {words}"
+            device = region(name, device_region_config(folder, None, 0.3, switch=switch, **common))
+            runs[name] = {
+                "command": _command(),
+                "policy": str(folder),
+                "switch": switch,
+                "torque_limit_Nm": manifest["config"].get("torque_limit"),
+                "training_steps": manifest["steps"],
+                "with_device": {"region": device},
+                "area_gain_over_worn_idle": gain(device, worn),
+                "area_gain_over_human_alone": gain(device, human),
+            }
+    result = {
+        "what": "the human wearing the device, each recovery policy switched at each push's "
+        "onset (a push detector without delay) or by its predictor; regions of 50 ms pelvis "
+        "pushes at 30% of the left swing",
+        "budget": common,
+        "human_alone": {"region": human},
+        "worn_idle": {"region": worn},
+        "runs": runs,
+        "wall_time_s": time.perf_counter() - start_clock,
+    }
+    print(f"-> {write('assist_switch.json', result)}")
+
+
 def main() -> None:
     from _common import RESULTS, write
 
@@ -838,6 +921,13 @@ def main() -> None:
     parser.add_argument(
         "--torque-limit", type=float, help="with --device-effect: the device's limit, N m"
     )
+    parser.add_argument(
+        "--switch-study",
+        nargs="+",
+        metavar="POLICY",
+        help="only these recovery policies (folders or shipped names) switched by the "
+        "predictor and at the push, against the device switched off (assist_switch.json)",
+    )
     parser.add_argument("--authority-episodes", type=int, default=100)
     parser.add_argument("--authority-evaluations", type=int, default=120)
     parser.add_argument(
@@ -854,6 +944,9 @@ def main() -> None:
         from fallsafe.tasks.assisted_walk import SHIPPED_PREDICTOR
 
         args.switch_predictor = [shipped(SHIPPED_PREDICTOR)]
+    if args.switch_study:
+        switch_study(args.switch_study, args.directions, args.trials)
+        return
     if args.predictor_features:
         predictor_features(args.feature_walks, max(1, args.feature_walks * 3 // 7))
         return
