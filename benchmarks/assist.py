@@ -786,6 +786,12 @@ def device_authority(
 
 #: what assist_switch.json compares, and how each switch reads in its runs' names
 SWITCHES = {"predictor": "switched by the predictor", "push": "switched at the push"}
+#: a recovery policy's task settings that leave the device worn switched off unchanged
+POLICY_ONLY = {
+    "torque_limit", "sensor_delay", "sensors", "predictor", "switch", "switch_delay",
+    "switch_clock", "push_max", "push_min", "push_boundary", "push_scale",
+    "episode_seconds", "action_repeat", "plan_pieces", "skip_idle",
+}  # fmt: skip
 
 
 def switch_study(policies: list[str], directions: int, trials: int) -> None:
@@ -793,9 +799,10 @@ def switch_study(policies: list[str], directions: int, trials: int) -> None:
     (a run folder or a shipped name), the region with the device switched by the
     predictor and switched at each push's onset (a push detector without delay), against
     the person alone and wearing the device switched off, both measured once (the
-    device's mass and cuffs are the same for every policy of one design). Updates
-    benchmarks/results/assist_switch.json: runs measured here replace those of the same
-    name, the others stay, each with the command that measured it."""
+    policies must share the worn device and the walker). Updates
+    benchmarks/results/assist_switch.json: each run, named "<folder>, <switch>", holds
+    its command, budget, baselines and ratios; runs measured here replace those of the
+    same name, the others stay."""
     from _common import RESULTS, _command, write
 
     from fallsafe.evaluate.region import evaluate_region
@@ -804,18 +811,14 @@ def switch_study(policies: list[str], directions: int, trials: int) -> None:
 
     start_clock = time.perf_counter()
     folders = [folder_of(p) for p in policies]
-    designs = {}
+    worn_by = {}
     for folder in folders:
         kwargs = evaluation_kwargs(folder)  # a folder that is no recovery policy fails here
-        designs[folder] = (
-            kwargs.get("sensors"),
-            kwargs.get("actuation"),
-            kwargs.get("human_policy"),
-        )
-    if len(set(designs.values())) > 1:
+        worn_by[folder] = {k: v for k, v in kwargs.items() if k not in POLICY_ONLY}
+    if any(w != worn_by[folders[0]] for w in worn_by.values()):
         raise FallsafeError(
-            "--switch-study compares policies of one design and walker; got "
-            + ", ".join(f"{f.name}: {d}" for f, d in designs.items())
+            "--switch-study compares policies of one worn device and walker; got "
+            + "; ".join(f"{f}: {w}" for f, w in worn_by.items())
         )
     common = {"directions": directions, "trials": trials}
 
@@ -823,45 +826,46 @@ def switch_study(policies: list[str], directions: int, trials: int) -> None:
         start = time.perf_counter()
         r = evaluate_region(config).to_json()
         forces = [round(f) for f in r["max_force_N"]]
-        print(
-            f"  {label}: {forces} N, {r['area_N2']:.4g} N^2 ({time.perf_counter() - start:.0f} s)"
-        )
+        took = time.perf_counter() - start
+        print(f"  {label}: {forces} N, {r['area_N2']:.4g} N^2 ({took:.0f} s)")
         return r
 
-    def gain(r: dict, baseline: dict) -> float | None:
-        return r["area_N2"] / baseline["area_N2"] - 1 if baseline["area_N2"] else None
+    def ratio(r: dict, baseline: dict) -> float | None:
+        return r["area_N2"] / baseline["area_N2"] if baseline["area_N2"] else None
 
-    human_policy = designs[folders[0]][2]
+    human_policy = worn_by[folders[0]].get("human_policy")
     human = region("human alone", human_region_config(human_policy, **common))
     worn = region("worn, switched off", worn_idle_region_config(folders[0], 0.3, **common))
     path = RESULTS / "assist_switch.json"
-    previous = json.loads(path.read_text()).get("runs", {}) if path.is_file() else {}
-    runs = dict(previous)
+    result = json.loads(path.read_text()) if path.is_file() else {}
+    result.pop("machine", None)  # write() states this call's machine
+    result["what"] = (
+        "the human wearing the device, each recovery policy switched at each push's onset "
+        "(a push detector without delay) or by its predictor; regions of 50 ms pelvis "
+        "pushes at 30% of the left swing"
+    )
+    runs = result.setdefault("runs", {})
     for folder in folders:
         manifest = json.loads((folder / "manifest.json").read_text())
         for switch, words in SWITCHES.items():
             name = f"{folder.name}, {words}"
-            device = region(name, device_region_config(folder, None, 0.3, switch=switch, **common))
+            config = device_region_config(folder, None, 0.3, switch=switch, **common)
+            device = region(name, config)
             runs[name] = {
                 "command": _command(),
+                "budget": common,
                 "policy": str(folder),
+                "predictor": config.task_kwargs.get("predictor"),
                 "switch": switch,
                 "torque_limit_Nm": manifest["config"].get("torque_limit"),
                 "training_steps": manifest["steps"],
+                "human_alone": {"region": human},
+                "worn_idle": {"region": worn},
                 "with_device": {"region": device},
-                "area_gain_over_worn_idle": gain(device, worn),
-                "area_gain_over_human_alone": gain(device, human),
+                "area_ratio": ratio(device, human),
+                "area_ratio_over_worn_idle": ratio(device, worn),
             }
-    result = {
-        "what": "the human wearing the device, each recovery policy switched at each push's "
-        "onset (a push detector without delay) or by its predictor; regions of 50 ms pelvis "
-        "pushes at 30% of the left swing",
-        "budget": common,
-        "human_alone": {"region": human},
-        "worn_idle": {"region": worn},
-        "runs": runs,
-        "wall_time_s": time.perf_counter() - start_clock,
-    }
+    result["wall_time_s"] = time.perf_counter() - start_clock
     print(f"-> {write('assist_switch.json', result)}")
 
 

@@ -182,8 +182,9 @@ def main() -> None:
     )
     parser.add_argument(
         "--real", type=Path, default=None,
-        help="quadruped tasks: a sysid.json; test every policy on its stand-in robot (base, "
-        "a foam mat, a 3.4 kg load, both), told the identified values",
+        help="the A1's tasks (quadruped-in-place, quadruped-walk): a sysid.json; test every "
+        "policy on its stand-in robot (base, a foam mat, a 3.4 kg load, both), told the "
+        "identified values",
     )  # fmt: skip
     parser.add_argument(
         "--region-trials", type=int, default=3,
@@ -194,6 +195,8 @@ def main() -> None:
         help="a setting of every run (docs/transfer.md lists them), e.g. error_samples=200",
     )  # fmt: skip
     args = parser.parse_args()
+    if args.real is not None and args.task not in ("quadruped-in-place", "quadruped-walk"):
+        parser.error(f"--real tests the A1's tasks on its stand-in robot, not --task {args.task}")
     steps = args.steps or BUDGET[args.task]
     overrides = run_settings(parser, args.set)
     args.root.mkdir(parents=True, exist_ok=True)

@@ -69,11 +69,11 @@ def test_the_aliengo_has_its_figures_and_its_knee_gain_sets_only_the_knees():
     params = quadruped.ALIENGO_PARAMETERS
     assert sum(p.observable for p in params) == 17 and len(params) == 27
     model = quadruped.build(figures=quadruped.ALIENGO)
-    quadruped.apply(model, nominal, {"kp_knee": 120.0, "RL_thigh_mass": 0.7}, params)
+    quadruped.apply(model, nominal, {"kp_knee": 200.0, "RL_thigh_mass": 0.7}, params)
     knees = [model.actuator(f"{leg}_knee_servo").id for leg in quadruped.LEGS]
     others = [i for i in range(model.nu) if i not in knees]
-    assert (model.actuator_gainprm[knees, 0] == 120.0).all()
-    assert (model.actuator_biasprm[knees, 1] == -120.0).all()
+    assert (model.actuator_gainprm[knees, 0] == 200.0).all()
+    assert (model.actuator_biasprm[knees, 1] == -200.0).all()
     assert (model.actuator_gainprm[others, 0] == quadruped.ALIENGO.kp).all()
     assert model.body("RL_thigh").mass[0] == pytest.approx(0.7)
     assert model.body("FR_thigh").mass[0] == pytest.approx(0.639)

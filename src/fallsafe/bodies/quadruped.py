@@ -17,11 +17,11 @@ Total 12.45 kg. Servos are limited to `TORQUE_LIMIT` (30 N m; the real motors gi
 `ALIENGO`, from Unitree's public Aliengo description (`aliengo_description` URDF): torso
 9.041 kg (collision box 0.647 x 0.15 x 0.112 m, the URDF's principal inertia), hip links
 1.993 kg at (+/-0.2399, +/-0.051, 0) m, thighs 0.639 kg and 0.25 m, 0.083 m outboard,
-calves 0.207 kg and 0.25 m with a 0.06 kg foot of radius 0.0265 m (counted in the calf;
-its x and y inertia averaged, which the URDF gives 1% outside what a rigid body allows),
-joint ranges abduction and hip +/-1.222, knee -2.775 to -0.646 rad, 44.4 N m motors:
-20.6 kg in all. The servos' gains (120 N m/rad, 2 N m s/rad) are ours: at 80 the stance
-legs sag by 0.1 rad.
+calves 0.207 kg and 0.25 m with a 0.06 kg foot of radius 0.0265 m (counted in the calf:
+their combined centre of mass and inertia), joint ranges abduction +/-1.222, hip
+(thigh) -2.094 to 4.189, knee -2.775 to -0.646 rad, 44.4 N m motors: 20.6 kg in all.
+The servos' gains (120 N m/rad, 2 N m s/rad) are ours: at 80 the stance legs sag by
+0.1 rad.
 Physics runs at 500 Hz. Joint angles: the hip's positive angle swings the foot backward,
 the knee's (always negative) folds the calf forward, as on the A1.
 
@@ -100,12 +100,6 @@ class QuadrupedFigures:
     #: None: a uniform box's inertia of the torso's mass and size
     torso_inertia: tuple[float, float, float] | None = None
 
-    def stand_height(self) -> float:
-        """The torso's height standing in `STAND` on flat ground, m."""
-        _, hip, knee = STAND
-        drop = self.thigh_length * np.cos(hip) + self.calf_length * np.cos(hip + knee)
-        return float(drop + self.foot_radius)
-
 
 A1 = QuadrupedFigures(
     "a1", TORSO_MASS, TORSO_SIZE, HIP_MASS, THIGH_MASS, CALF_MASS, HIP_OFFSET, THIGH_OFFSET,
@@ -116,9 +110,9 @@ A1 = QuadrupedFigures(
 )  # fmt: skip
 ALIENGO = QuadrupedFigures(
     "aliengo", 9.041, (0.647, 0.15, 0.112), 1.993, 0.639, 0.267, (0.2399, 0.051), 0.083,
-    0.25, 0.25, 0.0265, (-1.222, 1.222), (-1.222, 1.222), (-2.775, -0.646), 120.0, 2.0, 44.4,
+    0.25, 0.25, 0.0265, (-1.222, 1.222), (-2.094, 4.189), (-2.775, -0.646), 120.0, 2.0, 44.4,
     hip_inertia=(2.9e-3, 4.9e-3, 5.6e-3), thigh_inertia=(5.7e-3, 5.8e-3, 3.7e-4),
-    calf_inertia=(6.35e-3, 6.35e-3, 3.9e-5), thigh_com=0.048, calf_com=0.143,
+    calf_inertia=(6.90e-3, 6.91e-3, 5.6e-5), thigh_com=0.048, calf_com=0.167,
     spawn_height=0.40,
     torso_inertia=(0.0333, 0.1612, 0.1746),
 )  # fmt: skip

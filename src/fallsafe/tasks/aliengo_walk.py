@@ -3,8 +3,10 @@ at 0.8 m/s, the error-aware policy's comparison with 17 observable and 10 hidden
 
 The robot (`fallsafe.bodies.quadruped.ALIENGO`, 20.6 kg, 44.4 N m servos) follows a
 reference trot: diagonal leg pairs half a cycle apart, each foot x = A sin theta,
-z = H max(0, cos theta) from its standing position (A = `STRIDE_M`, H = `LIFT_M`, 2 Hz),
-whose swing carries the body at about 0.8 m/s. The policy's 12 actions are joint velocity
+z = H max(0, cos theta) from its standing position (A = `amplitude`, default `STRIDE_M`;
+H = `lift`, default `LIFT_M`; 2 Hz). Followed open-loop it carries the body at 0.65 m/s
+in the nominal dynamics and 0.2-0.8 m/s across the training ranges, so reaching the
+target speed takes adapting to the dynamics. The policy's 12 actions are joint velocity
 targets: each servo applies tau = kp (q_ref - q) + kd (qdot_ref + V a - qdot), where q_ref
 and qdot_ref are the reference trot's joint angles and rates (analytic leg IK) and
 V = `VELOCITY_TARGET` rad/s per unit of action; a = 0 follows the reference. Control at
@@ -42,6 +44,8 @@ ground, stiffer joints, longer delay), as the A1's tasks do.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 
@@ -92,6 +96,12 @@ class AliengoWalk(QuadrupedTrot):
     fall_height = 0.2
     state_size = 39
 
+    def __init__(self, amplitude: float = STRIDE_M, lift: float = LIFT_M, **kwargs: Any):
+        """`amplitude`: the reference foot's forward and backward reach (m); `lift`: its
+        lift (m); other arguments as `QuadrupedTrot`'s."""
+        self.lift = float(lift)
+        super().__init__(amplitude=amplitude, **kwargs)
+
     def _bind(self) -> None:
         super()._bind()
         self._dofs = np.array([self.model.jnt_dofadr[self.model.joint(n).id]
@@ -101,8 +111,8 @@ class AliengoWalk(QuadrupedTrot):
     def reference_feet(self, time: float) -> np.ndarray:
         theta = self._thetas(time)
         out = np.zeros((4, 3))
-        out[:, 0] = STRIDE_M * np.sin(theta)
-        out[:, 2] = LIFT_M * np.maximum(0.0, np.cos(theta))
+        out[:, 0] = self.amplitude * np.sin(theta)
+        out[:, 2] = self.lift * np.maximum(0.0, np.cos(theta))
         return out
 
     def set_control(self, action: np.ndarray) -> None:
@@ -137,8 +147,6 @@ class AliengoWalk(QuadrupedTrot):
     def reward(self) -> float:
         speed = float(self.data.qvel[0])
         spin = float(self.data.qvel[3:6] @ self.data.qvel[3:6])
-        return (
-            W1 * float(np.exp(-K1 * (speed - TARGET_SPEED) ** 2))
-            + W2 * float(np.exp(-K2 * spin))
-            + W3
-        )
+        upright = self.fall_time is None
+        tracking = W1 * float(np.exp(-K1 * (speed - TARGET_SPEED) ** 2))
+        return tracking + W2 * float(np.exp(-K2 * spin)) + W3 * upright

@@ -192,6 +192,8 @@ class GreedyMixture:
         self._out_w = np.stack([w[0] for _, (w, _) in heads])  # (n, h)
         self._out_b = np.array([b[0] for _, (_, b) in heads], dtype=np.float32)
         self._actors = [numpy_forward(a) for a in net.actors]
+        if any(actor is None for actor in self._actors):
+            raise FallsafeError("a mixture's actors must be Linear and Tanh layers only")
         self._low, self._high = net.low.numpy().copy(), net.high.numpy().copy()
         self._reach = np.float32(net.actor_reach)
 
