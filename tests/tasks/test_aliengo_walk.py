@@ -8,21 +8,6 @@ from fallsafe.tasks import ALIENGO_WALK
 from fallsafe.tasks.aliengo_walk import TARGET_SPEED, VELOCITY_TARGET, W1, AliengoWalk
 
 
-def test_the_reference_trot_keeps_the_aliengo_up_and_the_state_has_39_numbers():
-    env = gym.make(ALIENGO_WALK)
-    obs, _ = env.reset(seed=0)
-    assert obs.shape == (39,) and env.action_space.shape == (12,)
-    steps, fell = 0, False
-    while True:
-        obs, _, terminated, truncated, _ = env.step(np.zeros(12, dtype=np.float32))
-        steps, fell = steps + 1, fell or terminated
-        if terminated or truncated:
-            break
-    assert not fell and steps == 200  # 10 s at 20 Hz
-    assert np.isfinite(obs).all()
-    assert obs[-2] ** 2 + obs[-1] ** 2 == pytest.approx(1.0, abs=1e-5)  # the gait phase
-
-
 def test_an_action_is_a_joint_velocity_target_through_the_servo_damping():
     """The servo's torque at a joint changes by kd V a with the action a there (before the
     torque limit), and nowhere else."""

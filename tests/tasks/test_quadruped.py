@@ -4,14 +4,16 @@ import numpy as np
 import pytest
 
 import fallsafe  # noqa: F401  registers the ids
-from fallsafe.tasks import QUADRUPED_IN_PLACE, QUADRUPED_WALK
+from fallsafe.tasks import ALIENGO_WALK, QUADRUPED_IN_PLACE, QUADRUPED_WALK
 
 
-@pytest.mark.parametrize("task", [QUADRUPED_IN_PLACE, QUADRUPED_WALK])
-def test_the_reference_trot_keeps_the_quadruped_up_for_a_whole_episode(task):
+@pytest.mark.parametrize(
+    "task, size", [(QUADRUPED_IN_PLACE, 23), (QUADRUPED_WALK, 23), (ALIENGO_WALK, 39)]
+)
+def test_the_reference_trot_keeps_the_quadruped_up_for_a_whole_episode(task, size):
     env = gym.make(task)
     obs, _ = env.reset(seed=0)
-    assert obs.shape == (23,) and env.action_space.shape == (12,)
+    assert obs.shape == (size,) and env.action_space.shape == (12,)
     steps, fell = 0, False
     while True:
         obs, reward, terminated, truncated, info = env.step(np.zeros(12, dtype=np.float32))
@@ -20,7 +22,14 @@ def test_the_reference_trot_keeps_the_quadruped_up_for_a_whole_episode(task):
         if terminated or truncated:
             break
     assert not fell and steps == 200  # 10 s at 20 Hz
-    assert np.isfinite(obs).all() and 0.0 <= obs[-1] < 1.0
+    assert np.isfinite(obs).all()
+    phase = env.unwrapped.phase()
+    if size == 23:  # the A1's tasks observe the phase, the Aliengo its sine and cosine
+        assert obs[-1] == pytest.approx(phase, abs=0.05)
+    else:
+        assert obs[-2:] == pytest.approx(
+            [np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], abs=0.3
+        )
 
 
 def test_the_reference_lifts_diagonal_pairs_in_turn():
