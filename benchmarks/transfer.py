@@ -235,6 +235,10 @@ def main() -> None:
     for (label, own), m in zip(labelled, manifests, strict=True):
         runs.setdefault(own["method"] + (f" {label}" if label else ""), []).append(m)
     best = max(max(m["metrics"]["test_returns"]) for ms in runs.values() for m in ms)
+    testing = manifests[0]["environments"]["testing"]
+    reference = reference_only(args.task, testing) if args.task in REFERENCE_TASKS else None
+    if reference is not None:
+        best = max(best, *reference["test_returns"])
     maximum = MAX_RETURN[args.task] or best
     table = {}
     for key, ms in runs.items():
@@ -264,8 +268,11 @@ def main() -> None:
         "eap_over_dr": eap / dr - 1 if dr else None,
         "eap_over_up": eap / up - 1 if up else None,
         "thesis": {"eap_over_dr": "0.60-1.16", "eap_over_up": "0.12-0.77", "best_horizon": 5},
-        "testing_environments": manifests[0]["environments"]["testing"],
+        "testing_environments": testing,
     }
+    if reference is not None:
+        reference["normalised_return_mean"] = float(np.mean(reference["test_returns"])) / maximum
+        result["reference_only"] = reference
     if args.task == "assistive":
         people = manifests[0]["environments"]["testing"]
         result["people_walk_20s"] = checked_people
@@ -288,8 +295,34 @@ def main() -> None:
     for key, row in table.items():
         print(f"{key:14s} normalised return {row['normalised_return_mean']:.3f} "
               f"+/- {row['normalised_return_std']:.3f}")  # fmt: skip
+    if reference is not None:
+        print(f"the reference alone normalised return {reference['normalised_return_mean']:.3f}")
     print(f"EAP over DR {result['eap_over_dr']:+.0%}, over UP {result['eap_over_up']:+.0%} "
           f"(thesis +60..116%, +12..77%) -> {path}")  # fmt: skip
+
+
+#: Tasks whose zero action follows a reference gait: the reference alone is their baseline.
+REFERENCE_TASKS = ("quadruped-in-place", "quadruped-walk", "quadruped")
+
+
+def reference_only(task: str, testing: list[dict]) -> dict:
+    """The zero action's returns (the reference gait through the servos, no policy) on the
+    testing environments and the nominal one, episodes seeded as a run of seed 0's."""
+    import gymnasium as gym
+
+    from fallsafe.methods.transfer.config import TASKS
+    from fallsafe.methods.transfer.rollout import evaluate_returns
+
+    task_id = TASKS[task]
+    shape = gym.make(task_id).action_space.shape
+
+    def zero(obs: np.ndarray) -> np.ndarray:
+        return np.zeros((len(obs), *shape))
+
+    return {
+        "test_returns": evaluate_returns(task_id, [], zero, testing),
+        "nominal_return": evaluate_returns(task_id, [], zero, [{}])[0],
+    }
 
 
 #: The thesis's tests of the real robot, as changes to its parameters: T1 a soft foam mat,
