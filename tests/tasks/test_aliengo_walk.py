@@ -5,7 +5,7 @@ import pytest
 
 import fallsafe  # noqa: F401  registers the ids
 from fallsafe.tasks import ALIENGO_WALK
-from fallsafe.tasks.aliengo_walk import TARGET_SPEED, VELOCITY_TARGET, W1, AliengoWalk
+from fallsafe.tasks.aliengo_walk import TARGET_SPEED, VELOCITY_TARGET, W1
 
 
 def test_an_action_is_a_joint_velocity_target_through_the_servo_damping():
@@ -32,27 +32,3 @@ def test_walking_at_the_target_speed_pays_more_than_standing():
     standing = env.reward()
     env.data.qvel[0] = TARGET_SPEED
     assert env.reward() - standing == pytest.approx(W1, rel=1e-6)
-
-
-def test_transfer_ranges_every_parameter_acts_and_testing_lies_outside_training():
-    space = AliengoWalk.parameter_space()
-    assert len(space.subset(True)) == 17 and len(space.names) == 27
-    env = gym.make(ALIENGO_WALK, init_noise=0.0).unwrapped
-
-    def rollout(params):
-        env.reset(seed=0, options={"params": params})
-        states = []
-        for _ in range(20):
-            env.step(np.zeros(12))
-            states.append(env.data.qpos.copy())
-        return np.array(states)
-
-    nominal = rollout({})
-    for name in space.names:
-        train, test = space.train[name], space.test[name]
-        if not space.get(name).observable:
-            assert test.high < train.low or test.low > train.high, name
-        if name == "sensor_delay":
-            continue  # changes what is observed, not the motion
-        changed = rollout({name: test.low if name == "torque_limit" else test.high})
-        assert np.abs(changed - nominal).max() > 1e-4, name

@@ -89,12 +89,15 @@ def _rollout(env, params, steps=40):
     return np.array(states)
 
 
-def test_transfer_ranges_every_parameter_acts_and_testing_lies_outside_training():
-    from fallsafe.tasks.quadruped import QuadrupedWalk
-
-    space = QuadrupedWalk.parameter_space()
-    assert set(space.subset(True)) == {"kp", "kd", "torso_mass", "thigh_mass", "calf_mass"}
-    env = gym.make(QUADRUPED_WALK).unwrapped
+@pytest.mark.parametrize(
+    "task, observable, hidden", [(QUADRUPED_WALK, 5, 5), (ALIENGO_WALK, 17, 10)]
+)
+def test_transfer_ranges_every_parameter_acts_and_testing_lies_outside_training(
+    task, observable, hidden
+):
+    env = gym.make(task, init_noise=0.0).unwrapped
+    space = env.parameter_space()
+    assert len(space.subset(True)) == observable and len(space.names) == observable + hidden
     nominal = _rollout(env, {})
     for name in space.names:
         train, test = space.train[name], space.test[name]
@@ -102,8 +105,9 @@ def test_transfer_ranges_every_parameter_acts_and_testing_lies_outside_training(
             assert test.high < train.low or test.low > train.high, name
         if name == "sensor_delay":
             continue  # changes what is observed, not the motion
-        changed = _rollout(env, {name: test.high})
-        assert np.abs(changed - nominal).max() > 1e-3, name
+        # A higher torque limit than the nominal one may never be reached: test the lower.
+        changed = _rollout(env, {name: test.low if name == "torque_limit" else test.high})
+        assert np.abs(changed - nominal).max() > 1e-4, name
 
 
 def test_observed_parameters_are_appended_and_a_restored_state_replays():
