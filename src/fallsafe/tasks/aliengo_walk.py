@@ -5,7 +5,7 @@ The robot (`fallsafe.bodies.quadruped.ALIENGO`, 20.6 kg, 44.4 N m servos) follow
 reference trot: diagonal leg pairs half a cycle apart, each foot x = A sin theta,
 z = H max(0, cos theta) from its standing position (A = `amplitude`, default `STRIDE_M`;
 H = `lift`, default `LIFT_M`; 2 Hz). Followed open-loop it carries the body at 0.65 m/s
-in the nominal dynamics and 0.2-0.8 m/s across the training ranges, so reaching the
+in the nominal dynamics and 0.16-0.80 m/s at corners of the training ranges, so reaching the
 target speed takes adapting to the dynamics. The policy's 12 actions are joint velocity
 targets: each servo applies tau = kp (q_ref - q) + kd (qdot_ref + V a - qdot), where q_ref
 and qdot_ref are the reference trot's joint angles and rates (analytic leg IK) and
