@@ -15,7 +15,7 @@ Figures from Unitree's public A1 description (`a1_description` URDF, BSD-3-Claus
 Total 12.45 kg. Servos are limited to `TORQUE_LIMIT` (30 N m; the real motors give 33.5).
 
 `ALIENGO`, from Unitree's public Aliengo description (`aliengo_description` URDF): torso
-9.041 kg (collision box 0.647 x 0.15 x 0.112 m, the URDF's principal inertia), hip links
+9.041 kg (collision box 0.647 x 0.15 x 0.112 m, the URDF's diagonal inertia), hip links
 1.993 kg at (+/-0.2399, +/-0.051, 0) m, thighs 0.639 kg and 0.25 m, 0.083 m outboard,
 calves 0.207 kg and 0.25 m with a 0.06 kg foot of radius 0.0265 m (counted in the calf:
 their combined centre of mass and inertia), joint ranges abduction +/-1.222, hip

@@ -13,11 +13,11 @@ targets. Control at 20 Hz on 500 Hz physics.
 
 q are the 12 joint angles and q_ref the IK of the reference feet (|q - q_ref| their mean
 absolute difference, rad), c_dot the centre of mass's velocity, x_dot the torso's forward
-speed. The walking reference lifts a foot
-while it moves forward (the thesis writes z = A sin(theta - pi/2), whose sign depends on
-its x axis). The state (23 numbers): gyro (3), roll, pitch, yaw (3), joint angles (12),
-feet in contact (4), gait phase in [0, 1). The sensing delay (`sensor_delay`, s) is
-sampled within the control step, so 25 ms is 25 ms, not a whole 50 ms step.
+speed. The walking reference lifts a foot while it moves forward (the thesis writes
+z = A sin(theta - pi/2), whose sign depends on its x axis). The state (23 numbers): gyro
+(3), roll, pitch, yaw (3), joint angles (12), feet in contact (4), gait phase in [0, 1).
+The sensing delay (`sensor_delay`, s) is sampled within the control step, so 25 ms is
+25 ms, not a whole 50 ms step.
 
 For zero-shot transfer (`fallsafe.methods.transfer`) the tasks draw parameters from
 `TRAIN_RANGES` and `TEST_RANGES` (observable mu: servo gains and masses; hidden nu: joint
