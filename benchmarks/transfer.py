@@ -288,7 +288,7 @@ def main() -> None:
         _plot_sensitivity(result["sensitivity"], RESULTS / f"transfer_{args.task}_sensitivity.png")
     path = write(f"transfer_{args.task}.json", result)
     if args.real is not None:
-        real = real_robot(folders, args.real)
+        real = real_robot(args.task, folders, args.real)
         real["budget"] = result["budget"]
         print(f"real robot -> {write(f'transfer_{args.task}_real.json', real)}")
     _plot(runs, RESULTS / f"transfer_{args.task}.png", args.task)
@@ -299,6 +299,16 @@ def main() -> None:
         print(f"the reference alone normalised return {reference['normalised_return_mean']:.3f}")
     print(f"EAP over DR {result['eap_over_dr']:+.0%}, over UP {result['eap_over_up']:+.0%} "
           f"(thesis +60..116%, +12..77%) -> {path}")  # fmt: skip
+
+
+class ZeroAction:
+    """The reference gait alone: a policy whose every action is zero."""
+
+    def __init__(self, size: int = 12):
+        self.size = size
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return np.zeros((len(obs), self.size))
 
 
 #: Tasks whose zero action follows a reference gait: the reference alone is their baseline.
@@ -314,11 +324,7 @@ def reference_only(task: str, testing: list[dict]) -> dict:
     from fallsafe.methods.transfer.rollout import evaluate_returns
 
     task_id = TASKS[task]
-    shape = gym.make(task_id).action_space.shape
-
-    def zero(obs: np.ndarray) -> np.ndarray:
-        return np.zeros((len(obs), *shape))
-
+    zero = ZeroAction(gym.make(task_id).action_space.shape[0]).act
     return {
         "test_returns": evaluate_returns(task_id, [], zero, testing),
         "nominal_return": evaluate_returns(task_id, [], zero, [{}])[0],
@@ -335,59 +341,83 @@ REAL_TESTS = {
 }
 
 
-def real_robot(folders: dict[str, list[str]], sysid_json: Path, episodes: int = 3) -> dict:
-    """Each policy on the sysid benchmark's stand-in robot (its hidden values, its contact
-    model, 25 ms sensing delay) under REAL_TESTS (the load adds to the torso's mass),
-    told the identified values (the nominal ones for what was not identified): distance
-    covered in 10 s (m), final yaw (deg), falls, and the mean tracking term
-    exp(-20 |q - q_ref|) over each episode (the in-place task's score)."""
+def real_robot(
+    task: str, folders: dict[str, list[str]], sysid_json: Path, episodes: int = 3
+) -> dict:
+    """Each policy, and the reference gait alone (the zero action), under REAL_TESTS (the
+    load adds to the torso's mass), told the identified values (the nominal ones for what
+    was not identified), on two robots: the sysid benchmark's stand-in robot (its hidden
+    values, its contact model, 25 ms sensing delay) and, under `identified_model`, the
+    identified model itself (the policies' own contact model), which tells a policy that
+    does not walk from a robot that differs from its model. Per test: distance covered in
+    10 s (m), final yaw (deg), falls, and the mean tracking term exp(-20 |q - q_ref|) over
+    each episode (the in-place task's score)."""
     import gymnasium as gym
 
     from fallsafe.methods.sysid.standin import SOLIMP, StandInRobot
+    from fallsafe.methods.transfer.config import TASKS
     from fallsafe.methods.transfer.policy import TransferPolicy
     from fallsafe.sim.sensors import roll_pitch_yaw
 
     sysid = json.loads(Path(sysid_json).read_text())
     identified = {n: p["fitted"] for n, p in sysid["parameters"].items()}
     truth = {**StandInRobot(sysid["stand_in"]["seed"]).reveal(), "sensor_delay": 0.025}
-    out: dict = {"identified": identified, "tests": REAL_TESTS, "methods": {}}
-    for method, paths in folders.items():
-        rows = {
-            name: {"distance_m": [], "yaw_deg": [], "tracking": [], "falls": 0}
-            for name in REAL_TESTS
-        }
-        for folder in paths:
-            policy, manifest = TransferPolicy.load(folder)
-            env = gym.make(
-                manifest["task"], observed=manifest["observed"], told=identified,
-                elliptic_cones=True, floor_solimp=SOLIMP,
-            ).unwrapped  # fmt: skip
-            for name, change in REAL_TESTS.items():
-                params = {**truth, **change}
-                if "torso_mass" in change:
-                    params["torso_mass"] = truth["torso_mass"] + change["torso_mass"]
-                for k in range(episodes):
-                    obs, info = env.reset(seed=k, options={"params": params})
-                    start = env.data.qpos[:2].copy()
-                    done, tracking = False, []
-                    while not done:
-                        obs, _, terminated, truncated, info = env.step(policy.act(obs[None])[0])
-                        tracking.append(info["tracking"])
-                        done = terminated or truncated
-                    rows[name]["tracking"].append(float(np.mean(tracking)))
-                    rows[name]["distance_m"].append(
-                        float(np.linalg.norm(env.data.qpos[:2] - start))
-                    )
-                    yaw = np.degrees(roll_pitch_yaw(env.data.qpos[3:7])[2])
-                    rows[name]["yaw_deg"].append(float(yaw))
-                    rows[name]["falls"] += int(terminated)
-        for row in rows.values():
-            row["distance_mean_m"] = float(np.mean(row["distance_m"]))
-            row["distance_std_m"] = float(np.std(row["distance_m"]))
-            row["abs_yaw_mean_deg"] = float(np.mean(np.abs(row["yaw_deg"])))
-            row["tracking_mean"] = float(np.mean(row["tracking"]))
-        out["methods"][method] = rows
-    return out
+    stand_in_model = {"elliptic_cones": True, "floor_solimp": SOLIMP}
+
+    def scores(robot: dict, contact_model: dict, task_id: str, observed: list[str], act,
+               rows: dict) -> None:  # fmt: skip
+        env = gym.make(task_id, observed=observed, told=identified, **contact_model).unwrapped
+        for name, change in REAL_TESTS.items():
+            params = {**robot, **change}
+            if "torso_mass" in change:
+                params["torso_mass"] = robot["torso_mass"] + change["torso_mass"]
+            for k in range(episodes):
+                obs, info = env.reset(seed=k, options={"params": params})
+                start = env.data.qpos[:2].copy()
+                done, tracking = False, []
+                while not done:
+                    obs, _, terminated, truncated, info = env.step(act(obs))
+                    tracking.append(info["tracking"])
+                    done = terminated or truncated
+                rows[name]["tracking"].append(float(np.mean(tracking)))
+                rows[name]["distance_m"].append(float(np.linalg.norm(env.data.qpos[:2] - start)))
+                yaw = np.degrees(roll_pitch_yaw(env.data.qpos[3:7])[2])
+                rows[name]["yaw_deg"].append(float(yaw))
+                rows[name]["falls"] += int(terminated)
+
+    def on(robot: dict, contact_model: dict) -> dict:
+        table = {}
+        agents = {m: [TransferPolicy.load(f) for f in paths] for m, paths in folders.items()}
+        agents["reference_only"] = [(ZeroAction(), {"task": TASKS[task], "observed": []})]
+        for method, loaded in agents.items():
+            rows = {name: {"distance_m": [], "yaw_deg": [], "tracking": [], "falls": 0}
+                    for name in REAL_TESTS}  # fmt: skip
+            for policy, manifest in loaded:
+
+                def act(obs: np.ndarray, policy=policy) -> np.ndarray:
+                    return policy.act(obs[None])[0]
+
+                scores(robot, contact_model, manifest["task"], manifest["observed"], act, rows)
+            for row in rows.values():
+                row["distance_mean_m"] = float(np.mean(row["distance_m"]))
+                row["distance_std_m"] = float(np.std(row["distance_m"]))
+                row["abs_yaw_mean_deg"] = float(np.mean(np.abs(row["yaw_deg"])))
+                row["tracking_mean"] = float(np.mean(row["tracking"]))
+            table[method] = rows
+        return table
+
+    stand_in = on(truth, stand_in_model)
+    model = on({**identified, "sensor_delay": 0.025}, {})
+    return {
+        "identified": identified,
+        "tests": REAL_TESTS,
+        "methods": {m: stand_in[m] for m in folders},
+        "reference_only": stand_in["reference_only"],
+        "identified_model": {
+            "methods": {m: model[m] for m in folders},
+            "reference_only": model["reference_only"],
+        },  # fmt: skip
+    }
 
 
 def _sensitivity(task: str, folders: dict[str, list[str]]) -> dict:
