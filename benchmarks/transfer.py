@@ -345,13 +345,18 @@ def real_robot(
     task: str, folders: dict[str, list[str]], sysid_json: Path, episodes: int = 3
 ) -> dict:
     """Each policy, and the reference gait alone (the zero action), under REAL_TESTS (the
-    load adds to the torso's mass), told the identified values (the nominal ones for what
-    was not identified), on two robots: the sysid benchmark's stand-in robot (its hidden
-    values, its contact model, 25 ms sensing delay) and, under `identified_model`, the
-    identified model itself (the policies' own contact model), which tells a policy that
-    does not walk from a robot that differs from its model. Per test: distance covered in
-    10 s (m), final yaw (deg), falls, and the mean tracking term exp(-20 |q - q_ref|) over
-    each episode (the in-place task's score)."""
+    load adds to the torso's mass) on three robots:
+
+    - the sysid benchmark's stand-in robot (its hidden values, its contact model, 25 ms
+      sensing delay), the policies told the identified values (the nominal ones for what
+      was not identified): the top-level `methods` and `reference_only`;
+    - `identified_model`: the policies' own model (their contact model) with the
+      identified values, told them;
+    - `nominal_model`: their own model with the nominal values, the centre of training,
+      told them. A policy that does not walk here does not walk at all.
+
+    Per test: distance covered in 10 s (m), final yaw (deg), falls, and the mean tracking
+    term exp(-20 |q - q_ref|) over each episode (the in-place task's score)."""
     import gymnasium as gym
 
     from fallsafe.methods.sysid.standin import SOLIMP, StandInRobot
@@ -364,9 +369,9 @@ def real_robot(
     truth = {**StandInRobot(sysid["stand_in"]["seed"]).reveal(), "sensor_delay": 0.025}
     stand_in_model = {"elliptic_cones": True, "floor_solimp": SOLIMP}
 
-    def scores(robot: dict, contact_model: dict, task_id: str, observed: list[str], act,
-               rows: dict) -> None:  # fmt: skip
-        env = gym.make(task_id, observed=observed, told=identified, **contact_model).unwrapped
+    def scores(robot: dict, told: dict, contact_model: dict, task_id: str,
+               observed: list[str], act, rows: dict) -> None:  # fmt: skip
+        env = gym.make(task_id, observed=observed, told=told, **contact_model).unwrapped
         for name, change in REAL_TESTS.items():
             params = {**robot, **change}
             if "torso_mass" in change:
@@ -385,7 +390,7 @@ def real_robot(
                 rows[name]["yaw_deg"].append(float(yaw))
                 rows[name]["falls"] += int(terminated)
 
-    def on(robot: dict, contact_model: dict) -> dict:
+    def on(robot: dict, told: dict, contact_model: dict) -> dict:
         table = {}
         agents = {m: [TransferPolicy.load(f) for f in paths] for m, paths in folders.items()}
         agents["reference_only"] = [(ZeroAction(), {"task": TASKS[task], "observed": []})]
@@ -397,7 +402,8 @@ def real_robot(
                 def act(obs: np.ndarray, policy=policy) -> np.ndarray:
                     return policy.act(obs[None])[0]
 
-                scores(robot, contact_model, manifest["task"], manifest["observed"], act, rows)
+                task_id, observed = manifest["task"], manifest["observed"]
+                scores(robot, told, contact_model, task_id, observed, act, rows)
             for row in rows.values():
                 row["distance_mean_m"] = float(np.mean(row["distance_m"]))
                 row["distance_std_m"] = float(np.std(row["distance_m"]))
@@ -406,17 +412,25 @@ def real_robot(
             table[method] = rows
         return table
 
-    stand_in = on(truth, stand_in_model)
-    model = on({**identified, "sensor_delay": 0.025}, {})
+    nominal = {p.name: p.default for p in gym.make(TASKS[task]).unwrapped.parameters}
+    nominal["sensor_delay"] = truth["sensor_delay"]
+    stand_in = on(truth, identified, stand_in_model)
+    models = {
+        "identified_model": on({**identified, "sensor_delay": 0.025}, identified, {}),
+        "nominal_model": on(nominal, nominal, {}),
+    }
     return {
         "identified": identified,
         "tests": REAL_TESTS,
         "methods": {m: stand_in[m] for m in folders},
         "reference_only": stand_in["reference_only"],
-        "identified_model": {
-            "methods": {m: model[m] for m in folders},
-            "reference_only": model["reference_only"],
-        },  # fmt: skip
+        **{
+            name: {
+                "methods": {m: table[m] for m in folders},
+                "reference_only": table["reference_only"],
+            }
+            for name, table in models.items()
+        },
     }
 
 
