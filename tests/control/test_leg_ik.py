@@ -59,3 +59,15 @@ def test_a_foot_out_of_reach_gets_the_nearest_point_in_that_direction():
     assert np.linalg.norm(in_plane) == pytest.approx(0.4, abs=1e-6)
     direction = (far - [0, 0.08505, 0]) / np.linalg.norm(far - [0, 0.08505, 0])
     np.testing.assert_allclose(in_plane / np.linalg.norm(in_plane), direction, atol=1e-6)
+
+
+def test_legs_solved_together_match_each_leg_alone():
+    legs = _legs()
+    sides = np.array([quadruped.leg_side(leg) for leg in quadruped.LEGS])
+    together = Leg(quadruped.THIGH_OFFSET, quadruped.THIGH_LENGTH, quadruped.CALF_LENGTH, sides)
+    rng = np.random.default_rng(2)
+    q = quadruped.stand_pose().reshape(4, 3) + rng.uniform(-0.5, 0.5, (4, 3))
+    feet = together.forward(q)
+    for i, leg in enumerate(legs.values()):
+        np.testing.assert_allclose(feet[i], leg.forward(q[i]), atol=1e-12)
+    np.testing.assert_allclose(together.inverse(feet), q, atol=1e-9)

@@ -158,3 +158,21 @@ def test_following_the_reference_trot_earns_the_tracking_term():
     following, shifted = scores
     assert following > 0.1
     assert shifted < 0.5 * following
+
+
+def test_feet_in_contact_reads_the_contacts_of_each_foot_with_the_floor():
+    env = gym.make(QUADRUPED_IN_PLACE).unwrapped
+    env.reset(seed=0)
+    seen = set()
+    for _ in range(20):  # a whole cycle: each diagonal pair lifts in turn
+        env.step(np.zeros(12))
+        d, m = env.data, env.model
+        expected = np.zeros(4)
+        for c in d.contact[: d.ncon]:
+            pair = {m.geom(int(c.geom1)).name, m.geom(int(c.geom2)).name}
+            for k, leg in enumerate(("FR", "FL", "RR", "RL")):
+                expected[k] += pair == {f"{leg}_foot", "floor"}
+        touching = env.feet_in_contact()
+        np.testing.assert_array_equal(touching, expected > 0)
+        seen.add(tuple(touching))
+    assert (1, 1, 1, 1) in seen and len(seen) > 1

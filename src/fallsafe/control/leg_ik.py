@@ -4,6 +4,8 @@ The leg hangs from its abduction axis (x), with the thigh `offset` m outboard of
 (+y for a left leg), the thigh and calf of lengths `l1`, `l2` along -z at zero angles, and
 the hip and knee turning about y. Foot positions are in the torso's frame, relative to the
 abduction joint. The knee bends one way only (negative angles, calf folded forward).
+`side` may be an array, one entry per leg: then one call solves every leg at once (feet
+of shape (..., legs, 3)).
 """
 
 from __future__ import annotations
@@ -15,12 +17,13 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Leg:
-    """A leg's figures: lateral thigh offset and link lengths (m), side +1 left / -1 right."""
+    """A leg's figures: lateral thigh offset and link lengths (m), side +1 left / -1 right
+    (or an array of sides: legs alike but for their side, solved together)."""
 
     offset: float
     l1: float
     l2: float
-    side: float
+    side: float | np.ndarray
 
     def forward(self, q: np.ndarray) -> np.ndarray:
         """Foot position (..., 3) of joint angles q (..., 3) = (abduction, hip, knee)."""

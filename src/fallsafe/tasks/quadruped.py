@@ -113,14 +113,11 @@ class QuadrupedTrot(PushableEnv):
         self.amplitude = float(amplitude)
         self.frequency = float(frequency)
         f = self.figures
-        self._legs = [
-            Leg(f.thigh_offset, f.thigh_length, f.calf_length, quadruped.leg_side(leg))
-            for leg in quadruped.LEGS
-        ]
-        pose = quadruped.stand_pose().reshape(4, 3)
-        self._stand_feet = np.stack(
-            [leg.forward(q) for leg, q in zip(self._legs, pose, strict=True)]
-        )
+        # the four legs, solved in one call (they differ only in their side)
+        sides = np.array([quadruped.leg_side(leg) for leg in quadruped.LEGS])
+        self._legs = Leg(f.thigh_offset, f.thigh_length, f.calf_length, sides)
+        self._stand_feet = self._legs.forward(quadruped.stand_pose().reshape(4, 3))
+        self._reference_joints: dict[int, np.ndarray] = {}
         frame_skip = round(1.0 / (CONTROL_HZ * quadruped.TIMESTEP))
         self.space = self.parameter_space()
         self._observed = [self.space.get(n).name for n in observed or []]
@@ -177,6 +174,9 @@ class QuadrupedTrot(PushableEnv):
         self._qadr = np.array([m.joint(n).qposadr[0] for n in names])
         self._servos = np.array([m.actuator(f"{n}_servo").id for n in names])
         self._foot_geoms = np.array([m.geom(f"{leg}_foot").id for leg in quadruped.LEGS])
+        # a geom's foot (0-3), or 4 for every other geom and for `ngeom` (no geom)
+        self._foot_slot = np.full(m.ngeom + 1, 4)
+        self._foot_slot[self._foot_geoms] = np.arange(4)
         self._floor = m.geom("floor").id
         self._gyro = m.sensor("gyro").adr[0]
 
@@ -193,14 +193,24 @@ class QuadrupedTrot(PushableEnv):
         return float((t * self.frequency) % 1.0)
 
     def reference_feet(self, time: float) -> np.ndarray:
-        """Each foot's reference offset from its standing position (4, 3), m."""
+        """Each foot's reference offset from its standing position (4, 3), m: a function of
+        the gait's phase alone."""
         raise NotImplementedError
 
     def reference_joints(self, time: float | None = None) -> np.ndarray:
-        """q_ref: the 12 joint angles that put the feet at their reference."""
+        """q_ref: the 12 joint angles that put the feet at their reference (read-only)."""
         t = self.data.time if time is None else time
-        feet = self._stand_feet + self.reference_feet(t)
-        return np.concatenate([leg.inverse(f) for leg, f in zip(self._legs, feet, strict=True)])
+        # The gait repeats every cycle, and a step asks at a few phases only: each phase's
+        # IK is solved once (phases equal to a billionth of a cycle share it).
+        key = round(t * self.frequency * 1e9) % 1_000_000_000
+        q_ref = self._reference_joints.get(key)
+        if q_ref is None:
+            q_ref = self._legs.inverse(self._stand_feet + self.reference_feet(t)).reshape(12)
+            q_ref.flags.writeable = False
+            if len(self._reference_joints) > 100_000:  # restored at many times
+                self._reference_joints.clear()
+            self._reference_joints[key] = q_ref
+        return q_ref
 
     def _thetas(self, time: float) -> np.ndarray:
         return 2 * np.pi * self.frequency * time + np.asarray(TROT_PHASE)
@@ -211,8 +221,7 @@ class QuadrupedTrot(PushableEnv):
         # Aim at the reference of the middle of the coming control step.
         t = self.data.time + 0.5 * self.dt
         feet = self._stand_feet + self.reference_feet(t) + RESIDUAL_M * self._action.reshape(4, 3)
-        targets = np.concatenate([leg.inverse(f) for leg, f in zip(self._legs, feet, strict=True)])
-        self.data.ctrl[self._servos] = targets
+        self.data.ctrl[self._servos] = self._legs.inverse(feet).reshape(12)
 
     def advance(self, nstep: int) -> None:
         # Take the reading the delayed sensor will return inside this control step.
@@ -226,13 +235,15 @@ class QuadrupedTrot(PushableEnv):
 
     def feet_in_contact(self) -> np.ndarray:
         """1 for each foot (FR, FL, RR, RL) touching the floor, else 0."""
-        d = self.data
-        touching = np.zeros(4)
-        for c in d.contact[: d.ncon]:
-            for k, g in enumerate(self._foot_geoms):
-                if {int(c.geom1), int(c.geom2)} == {int(g), self._floor}:
-                    touching[k] = 1.0
-        return touching
+        pairs = self.data.contact.geom
+        on_floor = pairs == self._floor
+        # each contact's geom other than the floor (ngeom where neither is the floor)
+        other = np.where(
+            on_floor[:, 0], pairs[:, 1], np.where(on_floor[:, 1], pairs[:, 0], self.model.ngeom)
+        )
+        touching = np.zeros(5)  # the fifth: contacts that are no foot's
+        touching[self._foot_slot[other]] = 1.0
+        return touching[:4]
 
     def observe(self) -> np.ndarray:
         d = self.data
