@@ -67,7 +67,7 @@ def test_critic_target_is_the_min_backup():
     np.testing.assert_allclose(critic_targets(target, _batch(4, 0.95, True), 0.9).numpy(), 0.95)
 
 
-def _step(net, reward, contact=6):
+def _step(net, reward, contact=6, graph=None, pivot=None):
     target = copy.deepcopy(net)
     critic_opt = torch.optim.SGD(
         [*net.critic_shared.parameters(), *net.critic_heads.parameters()], lr=0.0
@@ -75,7 +75,10 @@ def _step(net, reward, contact=6):
     actor_opt = torch.optim.SGD(net.actors.parameters(), lr=0.1)
     before = [p.clone() for p in net.actors.parameters()]
     batch = _batch(16, reward, done=True, contact=contact)
-    stats = update(net, target, critic_opt, actor_opt, batch)
+    if pivot is not None:  # the contact the body pivots on at s, as observe writes it
+        batch.obs[:, 3 : 3 + N_CONTACTS] = 0.0
+        batch.obs[:, 3 + pivot] = 1.0
+    stats = update(net, target, critic_opt, actor_opt, batch, graph=graph)
     moved = [not torch.equal(a, b) for a, b in zip(before, net.actors.parameters(), strict=True)]
     return stats, moved, batch
 
@@ -99,6 +102,25 @@ def test_cacla_moves_the_actor_only_after_a_positive_temporal_difference():
     with torch.no_grad():
         err = lambda m: ((m.actors[6](batch.obs) - batch.action) ** 2).sum()  # noqa: E731
         assert err(net) < err(before_net)
+
+
+def test_the_thesis_condition_moves_an_actor_only_past_every_allowed_critic():
+    torch.manual_seed(0)
+    net = new_mixture(MODEL)
+    with torch.no_grad():  # the taken contact's critic says 0.5, another's 0.8
+        for k, head in enumerate(net.critic_heads):
+            head[-1].weight.zero_()
+            head[-1].bias.fill_(0.8 if k == 2 else 0.5)
+    graph = torch.zeros(N_CONTACTS, N_CONTACTS, dtype=torch.bool)
+    graph[0, [2, 6]] = True  # from contact 0, contacts 2 and 6 may follow
+    # 0.7 beats the taken critic (0.5) but not the best allowed one (0.8)
+    assert _step(net, 0.7, pivot=0)[0]["better_fraction"] == 1.0
+    stats, moved, _ = _step(net, 0.7, graph=graph, pivot=0)
+    assert stats["better_fraction"] == 0.0 and not any(moved)
+    assert _step(net, 0.9, graph=graph, pivot=0)[0]["better_fraction"] == 1.0
+    # where contact 2 may not follow, the taken critic is the best allowed one
+    graph[0, 2] = False
+    assert _step(net, 0.7, graph=graph, pivot=0)[0]["better_fraction"] == 1.0
 
 
 def test_imitation_brings_each_actor_to_its_own_contacts_actions():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
@@ -30,6 +32,11 @@ class FallingConfig(BaseModel):
         1.0, gt=0, le=1, description="discount per contact (1: the planner's undiscounted score)"
     )
     tau: float = Field(0.005, gt=0, le=1, description="soft update of the target networks")
+    cacla_baseline: Literal["taken", "best"] = Field(
+        "taken",
+        description="an actor learns an action whose target y beats taken: its own critic's "
+        "V_k(s); best: every allowed critic's max_j V_j(s) (the thesis)",
+    )
     temperature: float = Field(5.0, ge=0, description="initial Boltzmann temperature")
     temperature_iterations: int = Field(250, ge=1, description="iterations to reach 0")
     action_noise: float = Field(0.2, ge=0, description="Gaussian std on [-1, 1] actions")

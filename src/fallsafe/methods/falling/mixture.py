@@ -17,8 +17,10 @@ Learning (`update`):
 - critic target  y = r                                   at the end of a fall,
                  y = min(r, gamma max_k V'_k(s'))          otherwise (V' the target critics),
   so the objective is the minimal reward along the fall, not a sum;
-- CACLA actor update: move actor k toward the action taken only when the temporal
-  difference y - V_k(s) is positive (the action did better than expected).
+- CACLA actor update: move actor k toward the action taken only when the target y beats
+  the critic: y > V_k(s) (the action did better than expected), or, given the contact
+  graph, y > max_j V_j(s) over the contacts allowed at s (the thesis's condition: better
+  than the best choice was expected to do).
 
 `imitate` is a plain regression of the actors onto the actions of a batch (the planner's,
 to start the actors where the planner acts).
@@ -246,17 +248,25 @@ def update(
     batch: Batch,
     gamma: float = 1.0,
     tau: float = 0.005,
+    graph: torch.Tensor | None = None,
 ) -> dict[str, float]:
-    """One critic step, one CACLA actor step and a soft target update."""
+    """One critic step, one CACLA actor step and a soft target update. `graph`: the
+    contact graph (n, n), bool; given, the actors learn only actions whose target beats
+    every allowed critic at s (the thesis's condition), else their own critic."""
     y = critic_targets(target, batch, gamma)
-    index = batch.contact[:, None]
-    v = net.values(batch.obs).gather(1, index)[:, 0]
+    values = net.values(batch.obs)
+    v = values.gather(1, batch.contact[:, None])[:, 0]
     critic_loss = ((v - y) ** 2).mean()
     critic_opt.zero_grad()
     critic_loss.backward()
     critic_opt.step()
 
-    better = (y - v.detach()) > 0.0  # CACLA: only actions that beat the critic
+    baseline = v.detach()
+    if graph is not None:
+        pivot = batch.obs[:, 3 : 3 + N_CONTACTS].argmax(dim=1)  # observe's one-hot contact
+        allowed = values.detach().masked_fill(~graph[pivot], -torch.inf)
+        baseline = allowed.max(dim=1).values
+    better = y > baseline  # CACLA: only actions that beat the critic
     actor_loss = torch.zeros(())
     if better.any():
         chosen = net.unit_actions(batch.obs[better])

@@ -300,6 +300,7 @@ class FallingTraining(TrainingRun):
             self.curve.append({"iteration": 0, **self.evaluate(learner.net)})
             learner.consider(self.curve[-1])
         reference = self.planner_reference()
+        graph = torch.from_numpy(self.model.graph) if c.cacla_baseline == "best" else None
         while self.iteration < c.iterations:
             rng = np.random.default_rng([c.seed, self.iteration])
             torch.manual_seed(c.seed * 1_000_003 + self.iteration)
@@ -316,6 +317,7 @@ class FallingTraining(TrainingRun):
                         batch,
                         c.gamma,
                         c.tau,
+                        graph,
                     )
                 )
             self.iteration += 1
