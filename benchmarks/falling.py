@@ -15,8 +15,15 @@
 
 Writes benchmarks/results/falling.json, falling_rewards.png and falling_scenarios.png.
 
+`--variants POLICY...` scores trained policies (a setting changed, another seed) on the
+same states against the planner's per-state scores, which it plans once and keeps in
+`falling_planner_states.json`: a variant costs its own falls only (seconds, where the
+planner's 1000 take minutes). Writes `falling_variants.json`, each variant with its
+settings that differ from the defaults.
+
     python benchmarks/falling.py                    # the shipped policy
     python benchmarks/falling.py --policy runs/falling/mixture-s0
+    python benchmarks/falling.py --variants runs/falling/a runs/falling/b
 """
 
 from __future__ import annotations
@@ -31,12 +38,14 @@ from pathlib import Path
 import numpy as np
 from _common import RESULTS, write
 
-from fallsafe.methods.falling.abstract import sample_initial_states
-from fallsafe.methods.falling.config import PlannerGrid
+from fallsafe.errors import FallsafeError
+from fallsafe.methods.falling.abstract import AbstractFallModel, sample_initial_states
+from fallsafe.methods.falling.config import FallingConfig, PlannerGrid
 from fallsafe.methods.falling.diagnose import diagnose
 from fallsafe.methods.falling.evaluate import compare_abstract, compare_full_body, write_report
 from fallsafe.methods.falling.mixture import MixtureOfActorCritics
 from fallsafe.methods.falling.planner import DynamicProgrammingPlanner
+from fallsafe.methods.falling.train import policy_fall
 from fallsafe.policies import shipped
 
 
@@ -62,7 +71,23 @@ def main() -> None:
         action="store_true",
         help="rerun only the full-body scenarios and update falling.json's scenario entries",
     )
+    parser.add_argument(
+        "--variants",
+        type=Path,
+        nargs="+",
+        metavar="POLICY",
+        help="score these policies on the --states states against the planner's kept "
+        "per-state scores (falling_variants.json)",
+    )
     args = parser.parse_args()
+    if args.variants:
+        for folder in args.variants:  # a clear error before any planning
+            try:
+                MixtureOfActorCritics.load(folder)
+            except FallsafeError as err:
+                parser.error(str(err))
+        score_variants(args.variants, args.states)
+        return
     folder = args.policy or shipped("falling/mixture")
     net = MixtureOfActorCritics.load(folder)
     start = time.perf_counter()
@@ -104,6 +129,78 @@ def main() -> None:
         f"actions {loss['action_loss_total']:.4f}"
     )
     _print_scenarios(report["scenario_summary"])
+
+
+def planner_states(states: int, seed: int = 0) -> dict:
+    """The planner's score and largest impulse on each of the benchmark's `states` initial
+    states (seeded), planned once and kept in falling_planner_states.json for this grid."""
+    grid = PlannerGrid()
+    path = RESULTS / "falling_planner_states.json"
+    key = {"states": states, "seed": seed, "planner_grid": grid.model_dump()}
+    if path.is_file():
+        kept = json.loads(path.read_text())
+        if {k: kept.get(k) for k in key} == key:
+            return kept
+    model = AbstractFallModel()
+    start = time.perf_counter()
+    plans = [
+        DynamicProgrammingPlanner.on_grid(grid, model).plan(s)
+        for s in sample_initial_states(np.random.default_rng(seed), states)
+    ]
+    kept = {
+        **key,
+        "dp_rewards": [float(p.reward) for p in plans],
+        "dp_max_impulses": [float(p.max_impulse) for p in plans],
+        "wall_time_s": time.perf_counter() - start,
+    }
+    write("falling_planner_states.json", kept)
+    return kept
+
+
+def score_variants(folders: list[Path], states: int) -> None:
+    """Each policy's falls from the benchmark's states against the planner's (kept)."""
+    planner = planner_states(states)
+    dp = np.array(planner["dp_rewards"])
+    dp_impulse = float(np.mean(planner["dp_max_impulses"]))
+    model = AbstractFallModel()
+    starts = sample_initial_states(np.random.default_rng(planner["seed"]), states)
+    defaults = json.loads(FallingConfig().model_dump_json())  # as a manifest holds them
+    rows = {}
+    for folder in folders:
+        greedy = MixtureOfActorCritics.load(folder).greedy()
+        falls = [policy_fall(greedy, model, s) for s in starts]
+        p = np.array([f.reward for f in falls])
+        impulse = float(np.mean([f.max_impulse for f in falls]))
+        manifest_path = Path(folder) / "manifest.json"
+        manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {}
+        config = manifest.get("config", {})
+        rows[str(folder)] = {
+            "settings_changed": {k: v for k, v in config.items() if defaults.get(k) != v},
+            "iterations": manifest.get("iterations"),
+            "policy_mean_reward": float(p.mean()),
+            "policy_better_fraction": float(np.mean(p > dp + 1e-9)),
+            "policy_not_worse_fraction": float(np.mean(p >= dp - 1e-9)),
+            "policy_mean_max_impulse": impulse,
+            "impulse_against_planner": impulse / dp_impulse - 1.0,
+        }
+        r = rows[str(folder)]
+        print(
+            f"{folder}: {r['policy_mean_reward']:.4f} (planner {dp.mean():.4f}), better on "
+            f"{r['policy_better_fraction']:.1%}, largest impulse {impulse:.3f} N s "
+            f"({r['impulse_against_planner']:+.1%} against the planner's {dp_impulse:.3f})"
+        )
+    path = RESULTS / "falling_variants.json"
+    report = json.loads(path.read_text()) if path.is_file() else {"variants": {}}
+    report["variants"].update(rows)
+    report |= {
+        "states": states,
+        "seed": planner["seed"],
+        "dp_mean_reward": float(dp.mean()),
+        "dp_mean_max_impulse": dp_impulse,
+        "command": "python benchmarks/falling.py --variants POLICY...",
+    }
+    report.pop("machine", None)
+    write("falling_variants.json", report)
 
 
 def scenario_summary(scenarios: list[dict]) -> dict:
