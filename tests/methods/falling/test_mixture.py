@@ -220,3 +220,17 @@ def test_the_numpy_copy_decides_as_the_network_and_keeps_its_weights(reach):
             p.add_(1.0)
     assert np.array_equal(greedy.act(obs, allowed)[1], before)
     assert not np.allclose(net.act(obs, allowed)[1], before)
+
+
+def test_a_policy_without_the_impact_count_keeps_that_input_through_a_save(tmp_path):
+    state = FallState(0.2, 3.0, 0.16, contact=1, impacts=2)
+    counting = new_mixture(MODEL)
+    assert counting.observe(state, MODEL)[-1] == pytest.approx(2 / MODEL.max_contacts)
+    blind = new_mixture(MODEL, observes_impacts=False)
+    obs = blind.observe(state, MODEL)
+    assert obs[-1] == 0.0
+    np.testing.assert_array_equal(obs[:-1], counting.observe(state, MODEL)[:-1])
+    blind.save(tmp_path / "policy.pt")
+    again = MixtureOfActorCritics.load(tmp_path)
+    assert again.observe(state, MODEL)[-1] == 0.0
+    assert again.greedy().observe(state, MODEL)[-1] == 0.0

@@ -32,6 +32,9 @@ class FallingConfig(BaseModel):
         1.0, gt=0, le=1, description="discount per contact (1: the planner's undiscounted score)"
     )
     tau: float = Field(0.005, gt=0, le=1, description="soft update of the target networks")
+    observe_impacts: bool = Field(
+        True, description="the impacts made so far in the policy's input (the thesis's has none)"
+    )
     cacla_baseline: Literal["taken", "best"] = Field(
         "taken",
         description="an actor learns an action whose target y beats taken: its own critic's "

@@ -33,7 +33,7 @@ from fallsafe.methods.falling.abstract import (
     sample_initial_states,
 )
 from fallsafe.methods.falling.config import PlannerGrid
-from fallsafe.methods.falling.mixture import MixtureOfActorCritics, observe
+from fallsafe.methods.falling.mixture import MixtureOfActorCritics
 from fallsafe.methods.falling.planner import DynamicProgrammingPlanner
 from fallsafe.methods.falling.train import policy_fall
 
@@ -76,7 +76,7 @@ def diagnose(
                 best[int(c)] = max(_alone(planner, state, int(c), actions[i]) for i in top)
             q_policy = _alone(planner, state, chosen, action)
             with torch.no_grad():
-                values = net.values(torch.as_tensor(observe(state, model))[None])[0].numpy()
+                values = net.values(torch.as_tensor(net.observe(state, model))[None])[0].numpy()
             planner_contact = max(best, key=best.get)
             rows.append(
                 {

@@ -22,7 +22,7 @@ from fallsafe.files import write_json
 from fallsafe.methods.falling.abstract import AbstractFallModel, sample_initial_states
 from fallsafe.methods.falling.config import PlannerGrid
 from fallsafe.methods.falling.fullbody import SCENARIOS, FullBodyFall
-from fallsafe.methods.falling.mixture import MixtureOfActorCritics, observe
+from fallsafe.methods.falling.mixture import MixtureOfActorCritics
 from fallsafe.methods.falling.planner import DynamicProgrammingPlanner
 from fallsafe.methods.falling.train import policy_fall
 
@@ -60,7 +60,7 @@ def compare_abstract(
         dp_rewards.append(plan.reward)
         dp_impulses.append(plan.max_impulse)
         dp_s.append(plan.planning_s)
-    obs = [observe(s, model) for s in starts[:200]]
+    obs = [greedy.observe(s, model) for s in starts[:200]]
     # The decision as shipped (NumPy) and the network's own, in interleaved rounds.
     decision_ms: dict[str, list[float]] = {"numpy": [], "torch": []}
     for _ in range(3):
@@ -104,7 +104,7 @@ def _full_body_controllers(
     greedy = net.greedy()
 
     def policy(s):
-        contact, action, _ = greedy.act(observe(s, model), model.graph[s.contact])
+        contact, action, _ = greedy.act(greedy.observe(s, model), model.graph[s.contact])
         return contact, action
 
     return model, [("unplanned", None), ("dp", planner.act), ("policy", policy)]

@@ -47,14 +47,16 @@ from fallsafe.methods.falling.abstract import (
 OBS_DIM = 3 + N_CONTACTS + 1
 
 
-def observe(state: FallState, model: AbstractFallModel) -> np.ndarray:
-    """Network input: normalised (theta, theta_dot, r), the pivot contact, impacts so far."""
+def observe(state: FallState, model: AbstractFallModel, impacts: bool = True) -> np.ndarray:
+    """Network input: normalised (theta, theta_dot, r), the pivot contact, and the impacts
+    made so far (0 without `impacts`: the thesis's observation has no such count)."""
     obs = np.zeros(OBS_DIM, dtype=np.float32)
     obs[0] = state.theta
     obs[1] = state.theta_dot / 5.0
     obs[2] = (state.r - 0.15) / 0.05
     obs[3 + state.contact] = 1.0
-    obs[-1] = state.impacts / model.max_contacts
+    if impacts:
+        obs[-1] = state.impacts / model.max_contacts
     return obs
 
 
@@ -68,8 +70,10 @@ class MixtureOfActorCritics(nn.Module):
         critic_hidden: int = 32,
         actor_hidden: tuple[int, ...] = (128, 128, 128),
         actor_reach: float = 1.0,
+        observes_impacts: bool = True,
     ) -> None:
         super().__init__()
+        self.observes_impacts = bool(observes_impacts)
         action_low, action_high = np.asarray(action_low), np.asarray(action_high)
         if action_low.shape != action_high.shape or action_low.ndim != 2:
             raise ValueError("action_low and action_high must both be (n_contacts, action_dim)")
@@ -101,7 +105,12 @@ class MixtureOfActorCritics(nn.Module):
             "critic_hidden": critic_hidden,
             "actor_hidden": list(actor_hidden),
             "actor_reach": self.actor_reach,
+            "observes_impacts": self.observes_impacts,
         }
+
+    def observe(self, state: FallState, model: AbstractFallModel) -> np.ndarray:
+        """This policy's input at `state` (`observe`, with or without the impact count)."""
+        return observe(state, model, self.observes_impacts)
 
     def values(self, obs: torch.Tensor) -> torch.Tensor:
         """(B, n) critic values."""
@@ -164,7 +173,9 @@ class MixtureOfActorCritics(nn.Module):
                 blob["high"],
                 blob["config"]["critic_hidden"],
                 tuple(blob["config"]["actor_hidden"]),
-                blob["config"].get("actor_reach", 1.0),  # files from before the setting
+                # files from before these settings
+                blob["config"].get("actor_reach", 1.0),
+                blob["config"].get("observes_impacts", True),
             )
             net.load_state_dict(blob["state"])
         except Exception as err:
@@ -198,6 +209,11 @@ class GreedyMixture:
             raise FallsafeError("a mixture's actors must be Linear and Tanh layers only")
         self._low, self._high = net.low.numpy().copy(), net.high.numpy().copy()
         self._reach = np.float32(net.actor_reach)
+        self.observes_impacts = net.observes_impacts
+
+    def observe(self, state: FallState, model: AbstractFallModel) -> np.ndarray:
+        """This policy's input at `state` (as `MixtureOfActorCritics.observe`)."""
+        return observe(state, model, self.observes_impacts)
 
     def values(self, obs: np.ndarray) -> np.ndarray:
         """(n,) critic values of one observation."""

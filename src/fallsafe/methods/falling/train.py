@@ -43,7 +43,6 @@ from fallsafe.methods.falling.mixture import (
     GreedyMixture,
     MixtureOfActorCritics,
     imitate,
-    observe,
     update,
 )
 from fallsafe.methods.falling.planner import DynamicProgrammingPlanner
@@ -51,10 +50,14 @@ from fallsafe.methods.falling.planner import DynamicProgrammingPlanner
 EVAL_SEED = 2017  # the curve's initial states, shared by every run
 
 
-def new_mixture(model: AbstractFallModel, actor_reach: float = 1.0) -> MixtureOfActorCritics:
+def new_mixture(
+    model: AbstractFallModel, actor_reach: float = 1.0, observes_impacts: bool = True
+) -> MixtureOfActorCritics:
     low = np.stack([model.action_low(c) for c in range(N_CONTACTS)])
     high = np.stack([model.action_high(c) for c in range(N_CONTACTS)])
-    return MixtureOfActorCritics(low, high, actor_reach=actor_reach)
+    return MixtureOfActorCritics(
+        low, high, actor_reach=actor_reach, observes_impacts=observes_impacts
+    )
 
 
 def policy_fall(
@@ -63,7 +66,7 @@ def policy_fall(
     """The greedy policy's fall from `state` (a `GreedyMixture` decides the same, faster)."""
 
     def decide(s: FallState) -> tuple[int, np.ndarray]:
-        contact, action, _ = net.act(observe(s, model), model.graph[s.contact])
+        contact, action, _ = net.act(net.observe(s, model), model.graph[s.contact])
         return contact, action
 
     return run_fall(model, decide, state)
@@ -118,7 +121,7 @@ class Learner:
     """
 
     def __init__(self, config: FallingConfig, model: AbstractFallModel) -> None:
-        self.net = new_mixture(model, config.actor_reach)
+        self.net = new_mixture(model, config.actor_reach, config.observe_impacts)
         self.target = copy.deepcopy(self.net)
         critic_params = [*self.net.critic_shared.parameters(), *self.net.critic_heads.parameters()]
         self.critic_opt = torch.optim.Adam(critic_params, lr=config.learning_rate)
@@ -196,11 +199,11 @@ class FallingTraining(TrainingRun):
                     torch.as_tensor(plan.actions[t], dtype=torch.float32), plan.contacts[t]
                 )
                 learner.buffer.add(
-                    observe(state, self.model),
+                    learner.net.observe(state, self.model),
                     plan.contacts[t],
                     unit.numpy(),
                     plan.rewards[t],
-                    observe(nxt, self.model),
+                    learner.net.observe(nxt, self.model),
                     self.model.graph[nxt.contact],
                     t + 1 == len(plan.states),
                 )
@@ -227,7 +230,7 @@ class FallingTraining(TrainingRun):
         for state in self.initial_states(rng, self.config.rollouts_per_iteration):
             rewards, done = [], False
             while not done:
-                obs = observe(state, model)
+                obs = net.observe(state, model)
                 allowed = model.graph[state.contact]
                 with torch.no_grad():
                     x = torch.as_tensor(obs)[None]
@@ -251,7 +254,7 @@ class FallingTraining(TrainingRun):
                     contact,
                     unit,
                     reward,
-                    observe(nxt, model),
+                    net.observe(nxt, model),
                     model.graph[nxt.contact],
                     done,
                 )
