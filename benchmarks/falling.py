@@ -29,6 +29,8 @@ settings that differ from the defaults.
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import hashlib
 import json
 import shutil
 import tempfile
@@ -39,6 +41,7 @@ import numpy as np
 from _common import RESULTS, write
 
 from fallsafe.errors import FallsafeError
+from fallsafe.methods.falling import abstract, planner
 from fallsafe.methods.falling.abstract import AbstractFallModel, sample_initial_states
 from fallsafe.methods.falling.config import FallingConfig, PlannerGrid
 from fallsafe.methods.falling.diagnose import diagnose
@@ -135,13 +138,23 @@ def planner_states(states: int, seed: int = 0) -> dict:
     """The planner's score and largest impulse on each of the benchmark's `states` initial
     states (seeded), planned once and kept in falling_planner_states.json for this grid."""
     grid = PlannerGrid()
+    model = AbstractFallModel()
     path = RESULTS / "falling_planner_states.json"
-    key = {"states": states, "seed": seed, "planner_grid": grid.model_dump()}
+    figures = {k: v for k, v in dataclasses.asdict(model).items() if k != "graph"}
+    key = {
+        "states": states,
+        "seed": seed,
+        "planner_grid": grid.model_dump(),
+        # the planner's scores hold for this model's figures and this planner's code
+        "model": json.loads(json.dumps(figures)),
+        "code_sha256": hashlib.sha256(
+            b"".join(Path(m.__file__).read_bytes() for m in (abstract, planner))
+        ).hexdigest(),
+    }
     if path.is_file():
         kept = json.loads(path.read_text())
         if {k: kept.get(k) for k in key} == key:
             return kept
-    model = AbstractFallModel()
     start = time.perf_counter()
     plans = [
         DynamicProgrammingPlanner.on_grid(grid, model).plan(s)
@@ -159,11 +172,11 @@ def planner_states(states: int, seed: int = 0) -> dict:
 
 def score_variants(folders: list[Path], states: int) -> None:
     """Each policy's falls from the benchmark's states against the planner's (kept)."""
-    planner = planner_states(states)
-    dp = np.array(planner["dp_rewards"])
-    dp_impulse = float(np.mean(planner["dp_max_impulses"]))
+    kept = planner_states(states)
+    dp = np.array(kept["dp_rewards"])
+    dp_impulse = float(np.mean(kept["dp_max_impulses"]))
     model = AbstractFallModel()
-    starts = sample_initial_states(np.random.default_rng(planner["seed"]), states)
+    starts = sample_initial_states(np.random.default_rng(kept["seed"]), states)
     defaults = json.loads(FallingConfig().model_dump_json())  # as a manifest holds them
     rows = {}
     for folder in folders:
@@ -174,7 +187,7 @@ def score_variants(folders: list[Path], states: int) -> None:
         manifest_path = Path(folder) / "manifest.json"
         manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {}
         config = manifest.get("config", {})
-        rows[str(folder)] = {
+        rows[_shown(folder)] = {
             "settings_changed": {k: v for k, v in config.items() if defaults.get(k) != v},
             "iterations": manifest.get("iterations"),
             "policy_mean_reward": float(p.mean()),
@@ -183,7 +196,7 @@ def score_variants(folders: list[Path], states: int) -> None:
             "policy_mean_max_impulse": impulse,
             "impulse_against_planner": impulse / dp_impulse - 1.0,
         }
-        r = rows[str(folder)]
+        r = rows[_shown(folder)]
         print(
             f"{folder}: {r['policy_mean_reward']:.4f} (planner {dp.mean():.4f}), better on "
             f"{r['policy_better_fraction']:.1%}, largest impulse {impulse:.3f} N s "
@@ -191,16 +204,26 @@ def score_variants(folders: list[Path], states: int) -> None:
         )
     path = RESULTS / "falling_variants.json"
     report = json.loads(path.read_text()) if path.is_file() else {"variants": {}}
+    if (report.get("states"), report.get("seed")) != (states, kept["seed"]):
+        report["variants"] = {}  # rows of other states are not comparable with these
     report["variants"].update(rows)
     report |= {
         "states": states,
-        "seed": planner["seed"],
+        "seed": kept["seed"],
         "dp_mean_reward": float(dp.mean()),
         "dp_mean_max_impulse": dp_impulse,
         "command": "python benchmarks/falling.py --variants POLICY...",
     }
     report.pop("machine", None)
     write("falling_variants.json", report)
+
+
+def _shown(folder: Path) -> str:
+    """A policy's path as a results file shows it: relative to here where it can be."""
+    try:
+        return str(Path(folder).resolve().relative_to(Path.cwd()))
+    except ValueError:
+        return str(folder)
 
 
 def scenario_summary(scenarios: list[dict]) -> dict:

@@ -183,8 +183,9 @@ def main() -> None:
     parser.add_argument(
         "--real", type=Path, default=None,
         help="the A1's tasks (quadruped-in-place, quadruped-walk): a sysid.json; test every "
-        "policy on its stand-in robot (base, a foam mat, a 3.4 kg load, both), told the "
-        "identified values",
+        "policy and the reference gait alone on its stand-in robot (base, a foam mat, a "
+        "3.4 kg load, both), told the identified values, and on the policies' own model "
+        "with the identified and with the nominal values",
     )  # fmt: skip
     parser.add_argument(
         "--region-trials", type=int, default=3,
@@ -352,11 +353,13 @@ def real_robot(
       was not identified): the top-level `methods` and `reference_only`;
     - `identified_model`: the policies' own model (their contact model) with the
       identified values, told them;
-    - `nominal_model`: their own model with the nominal values, the centre of training,
-      told them. A policy that does not walk here does not walk at all.
+    - `nominal_model`: their own model with its nominal values (the defaults, inside every
+      training range; EAP's nominal environment), told them. A policy that does not walk
+      here does not walk at all.
 
-    Per test: distance covered in 10 s (m), final yaw (deg), falls, and the mean tracking
-    term exp(-20 |q - q_ref|) over each episode (the in-place task's score)."""
+    Per test: distance covered in 10 s (m), final yaw (deg), falls (of `episodes` per
+    policy), and the mean tracking term exp(-20 |q - q_ref|) over each episode (the
+    in-place task's score)."""
     import gymnasium as gym
 
     from fallsafe.methods.sysid.standin import SOLIMP, StandInRobot
@@ -371,7 +374,8 @@ def real_robot(
 
     def scores(robot: dict, told: dict, contact_model: dict, task_id: str,
                observed: list[str], act, rows: dict) -> None:  # fmt: skip
-        env = gym.make(task_id, observed=observed, told=told, **contact_model).unwrapped
+        wrapped = gym.make(task_id, observed=observed, told=told, **contact_model)
+        env = wrapped.unwrapped  # the task's own episode end (10 s)
         for name, change in REAL_TESTS.items():
             params = {**robot, **change}
             if "torso_mass" in change:
@@ -384,19 +388,24 @@ def real_robot(
                     obs, _, terminated, truncated, info = env.step(act(obs))
                     tracking.append(info["tracking"])
                     done = terminated or truncated
+                qpos = env.data.qpos
                 rows[name]["tracking"].append(float(np.mean(tracking)))
-                rows[name]["distance_m"].append(float(np.linalg.norm(env.data.qpos[:2] - start)))
-                yaw = np.degrees(roll_pitch_yaw(env.data.qpos[3:7])[2])
-                rows[name]["yaw_deg"].append(float(yaw))
+                rows[name]["distance_m"].append(float(np.linalg.norm(qpos[:2] - start)))
+                rows[name]["yaw_deg"].append(float(np.degrees(roll_pitch_yaw(qpos[3:7])[2])))
                 rows[name]["falls"] += int(terminated)
+                rows[name]["episodes"] += 1
+        wrapped.close()
+
+    agents = {m: [TransferPolicy.load(f) for f in paths] for m, paths in folders.items()}
+    agents["reference_only"] = [(ZeroAction(), {"task": TASKS[task], "observed": []})]
 
     def on(robot: dict, told: dict, contact_model: dict) -> dict:
         table = {}
-        agents = {m: [TransferPolicy.load(f) for f in paths] for m, paths in folders.items()}
-        agents["reference_only"] = [(ZeroAction(), {"task": TASKS[task], "observed": []})]
         for method, loaded in agents.items():
-            rows = {name: {"distance_m": [], "yaw_deg": [], "tracking": [], "falls": 0}
-                    for name in REAL_TESTS}  # fmt: skip
+            rows = {
+                name: {"distance_m": [], "yaw_deg": [], "tracking": [], "falls": 0, "episodes": 0}
+                for name in REAL_TESTS
+            }
             for policy, manifest in loaded:
 
                 def act(obs: np.ndarray, policy=policy) -> np.ndarray:
@@ -412,11 +421,15 @@ def real_robot(
             table[method] = rows
         return table
 
-    nominal = {p.name: p.default for p in gym.make(TASKS[task]).unwrapped.parameters}
+    probe = gym.make(TASKS[task])
+    nominal = {p.name: p.default for p in probe.unwrapped.parameters}
+    probe.close()
     nominal["sensor_delay"] = truth["sensor_delay"]
     stand_in = on(truth, identified, stand_in_model)
     models = {
-        "identified_model": on({**identified, "sensor_delay": 0.025}, identified, {}),
+        "identified_model": on(
+            {**identified, "sensor_delay": truth["sensor_delay"]}, identified, {}
+        ),
         "nominal_model": on(nominal, nominal, {}),
     }
     return {

@@ -176,3 +176,18 @@ def test_feet_in_contact_reads_the_contacts_of_each_foot_with_the_floor():
         np.testing.assert_array_equal(touching, expected > 0)
         seen.add(tuple(touching))
     assert (1, 1, 1, 1) in seen and len(seen) > 1
+
+
+@pytest.mark.parametrize("task", [QUADRUPED_WALK, ALIENGO_WALK])
+def test_the_reference_joints_are_the_ik_of_the_reference_feet_at_any_time(task):
+    env = gym.make(task).unwrapped
+    env.reset(seed=0)
+    period = 1.0 / env.frequency
+    for t in (0.0, 0.0137, 0.3, 1.7311):
+        direct = env._legs.inverse(env._stand_feet + env.reference_feet(t)).reshape(12)
+        for later in (t, t + period, t + 7 * period):  # the same phase, cycles apart
+            np.testing.assert_allclose(env.reference_joints(later), direct, atol=1e-6)
+    assert not env.reference_joints(0.3).flags.writeable
+    before = env.reference_joints(0.1).copy()
+    env.amplitude *= 0.5  # other figures, another gait
+    assert not np.allclose(env.reference_joints(0.1), before)

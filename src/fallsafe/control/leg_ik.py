@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # `side` may be an array: no value equality
 class Leg:
     """A leg's figures: lateral thigh offset and link lengths (m), side +1 left / -1 right
     (or an array of sides: legs alike but for their side, solved together)."""

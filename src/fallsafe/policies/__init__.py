@@ -165,7 +165,7 @@ def load(name: str) -> Any:
     - relay graphs: a `RelayController` (`reset()` per episode, `act(obs)`);
     - transfer policies: a `TransferPolicy` whose `act` takes observations with the
       observed parameters mu appended (`card(name)["observed"]` names them);
-    - the falling mixture: a `MixtureOfActorCritics`, `act(abstract_state, allowed)`;
+    - the falling mixture: a `MixtureOfActorCritics`, `act(net.observe(state, model), allowed)`;
     - fall predictors: a `FallPredictor`, `reset()` then `update(reading) -> bool`.
     """
     folder = shipped(name)

@@ -115,6 +115,9 @@ class AliengoWalk(QuadrupedTrot):
         out[:, 2] = self.lift * np.maximum(0.0, np.cos(theta))
         return out
 
+    def gait_figures(self) -> tuple[float, ...]:
+        return (self.amplitude, self.lift)
+
     def set_control(self, action: np.ndarray) -> None:
         self._action = np.clip(action, -1.0, 1.0)
         t, h = self.data.time + 0.5 * self.dt, 0.005

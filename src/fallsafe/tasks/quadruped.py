@@ -117,7 +117,7 @@ class QuadrupedTrot(PushableEnv):
         sides = np.array([quadruped.leg_side(leg) for leg in quadruped.LEGS])
         self._legs = Leg(f.thigh_offset, f.thigh_length, f.calf_length, sides)
         self._stand_feet = self._legs.forward(quadruped.stand_pose().reshape(4, 3))
-        self._reference_joints: dict[int, np.ndarray] = {}
+        self._reference_joints: dict[tuple, np.ndarray] = {}
         frame_skip = round(1.0 / (CONTROL_HZ * quadruped.TIMESTEP))
         self.space = self.parameter_space()
         self._observed = [self.space.get(n).name for n in observed or []]
@@ -200,17 +200,23 @@ class QuadrupedTrot(PushableEnv):
     def reference_joints(self, time: float | None = None) -> np.ndarray:
         """q_ref: the 12 joint angles that put the feet at their reference (read-only)."""
         t = self.data.time if time is None else time
-        # The gait repeats every cycle, and a step asks at a few phases only: each phase's
-        # IK is solved once (phases equal to a billionth of a cycle share it).
-        key = round(t * self.frequency * 1e9) % 1_000_000_000
+        # The gait repeats every cycle, and a step asks at a few phases only: each phase
+        # (to a billionth of a cycle) is solved once, at that phase, for these figures.
+        phase = round(t * self.frequency * 1e9) % 1_000_000_000
+        key = (phase, *self.gait_figures())
         q_ref = self._reference_joints.get(key)
         if q_ref is None:
-            q_ref = self._legs.inverse(self._stand_feet + self.reference_feet(t)).reshape(12)
+            feet = self._stand_feet + self.reference_feet(phase / (1e9 * self.frequency))
+            q_ref = self._legs.inverse(feet).reshape(12)
             q_ref.flags.writeable = False
             if len(self._reference_joints) > 100_000:  # restored at many times
                 self._reference_joints.clear()
             self._reference_joints[key] = q_ref
         return q_ref
+
+    def gait_figures(self) -> tuple[float, ...]:
+        """What the reference feet depend on besides the phase."""
+        return (self.amplitude,)
 
     def _thetas(self, time: float) -> np.ndarray:
         return 2 * np.pi * self.frequency * time + np.asarray(TROT_PHASE)

@@ -94,13 +94,13 @@ def test_planned_fall_is_softer_than_the_unplanned_one():
 
 def test_the_shipped_policy_falls_softer_than_no_plan_from_two_feet():
     from fallsafe.methods.falling.abstract import AbstractFallModel
-    from fallsafe.methods.falling.mixture import MixtureOfActorCritics, observe
+    from fallsafe.methods.falling.mixture import MixtureOfActorCritics
     from fallsafe.policies import shipped
 
     model, net = AbstractFallModel(), MixtureOfActorCritics.load(shipped("falling/mixture"))
 
     def policy(state):
-        contact, action, _ = net.act(observe(state, model), model.graph[state.contact])
+        contact, action, _ = net.act(net.observe(state, model), model.graph[state.contact])
         return contact, action
 
     fall = FullBodyFall(SCENARIOS["two_feet"], model)

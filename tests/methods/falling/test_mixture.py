@@ -112,15 +112,18 @@ def test_the_thesis_condition_moves_an_actor_only_past_every_allowed_critic():
             head[-1].weight.zero_()
             head[-1].bias.fill_(0.8 if k == 2 else 0.5)
     graph = torch.zeros(N_CONTACTS, N_CONTACTS, dtype=torch.bool)
-    graph[0, [2, 6]] = True  # from contact 0, contacts 2 and 6 may follow
+    graph[5, [2, 6]] = True  # from contact 5, contacts 2 and 6 may follow
     # 0.7 beats the taken critic (0.5) but not the best allowed one (0.8)
-    assert _step(net, 0.7, pivot=0)[0]["better_fraction"] == 1.0
-    stats, moved, _ = _step(net, 0.7, graph=graph, pivot=0)
+    assert _step(net, 0.7, pivot=5)[0]["better_fraction"] == 1.0
+    stats, moved, _ = _step(net, 0.7, graph=graph, pivot=5)
     assert stats["better_fraction"] == 0.0 and not any(moved)
-    assert _step(net, 0.9, graph=graph, pivot=0)[0]["better_fraction"] == 1.0
-    # where contact 2 may not follow, the taken critic is the best allowed one
-    graph[0, 2] = False
+    assert _step(net, 0.9, graph=graph, pivot=5)[0]["better_fraction"] == 1.0
+    # from another pivot contact 2 may not follow: the taken critic is the best allowed
+    graph[0, 6] = True
     assert _step(net, 0.7, graph=graph, pivot=0)[0]["better_fraction"] == 1.0
+    # the pivot is read where observe writes it
+    obs = torch.as_tensor(observe(FallState(0.2, 3.0, 0.16, contact=5), MODEL))
+    assert int(obs[3 : 3 + N_CONTACTS].argmax()) == 5
 
 
 def test_imitation_brings_each_actor_to_its_own_contacts_actions():

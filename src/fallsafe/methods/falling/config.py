@@ -33,7 +33,9 @@ class FallingConfig(BaseModel):
     )
     tau: float = Field(0.005, gt=0, le=1, description="soft update of the target networks")
     observe_impacts: bool = Field(
-        True, description="the impacts made so far in the policy's input (the thesis's has none)"
+        True,
+        description="the impacts made so far in the policy's input (false: a constant 0, "
+        "as the thesis's input has no such count)",
     )
     cacla_baseline: Literal["taken", "best"] = Field(
         "taken",
