@@ -134,23 +134,27 @@ def main() -> None:
     _print_scenarios(report["scenario_summary"])
 
 
-def planner_states(states: int, seed: int = 0) -> dict:
-    """The planner's score and largest impulse on each of the benchmark's `states` initial
-    states (seeded), planned once and kept in falling_planner_states.json for this grid."""
-    grid = PlannerGrid()
-    model = AbstractFallModel()
-    path = RESULTS / "falling_planner_states.json"
-    figures = {k: v for k, v in dataclasses.asdict(model).items() if k != "graph"}
-    key = {
+def planner_key(states: int, seed: int) -> dict:
+    """What the planner's per-state scores hold for: the states, the grid, the abstract
+    model's figures and the planner's and model's code."""
+    figures = {k: v for k, v in dataclasses.asdict(AbstractFallModel()).items() if k != "graph"}
+    return {
         "states": states,
         "seed": seed,
-        "planner_grid": grid.model_dump(),
-        # the planner's scores hold for this model's figures and this planner's code
+        "planner_grid": PlannerGrid().model_dump(),
         "model": json.loads(json.dumps(figures)),
         "code_sha256": hashlib.sha256(
             b"".join(Path(m.__file__).read_bytes() for m in (abstract, planner))
         ).hexdigest(),
     }
+
+
+def planner_states(states: int, seed: int = 0) -> dict:
+    """The planner's score and largest impulse on each of the benchmark's `states` initial
+    states (seeded), planned once and kept in falling_planner_states.json (`planner_key`)."""
+    grid, model = PlannerGrid(), AbstractFallModel()
+    path = RESULTS / "falling_planner_states.json"
+    key = planner_key(states, seed)
     if path.is_file():
         kept = json.loads(path.read_text())
         if {k: kept.get(k) for k in key} == key:
