@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from _common import RESULTS, run_settings, write
 
-from fallsafe.methods.transfer.config import BUDGET, MAX_RETURN
+from fallsafe.methods.transfer.config import BUDGET, INIT_LOG_STD, MAX_RETURN
 from fallsafe.sweep import SweepConfig, run_sweep
 
 METHODS = ("eap", "dr", "up")
@@ -259,7 +259,8 @@ def main() -> None:
             "steps_per_run": steps,
             "seeds": args.seeds,
             "ablation_seeds": len(seeds),
-            "ppo": "8 envs x 256 steps per iteration, minibatch 256, other SB3 defaults",
+            "ppo": "8 envs x 256 steps per iteration, minibatch 256, initial log std "
+            f"{overrides.get('init_log_std', INIT_LOG_STD[args.task])}, other SB3 defaults",
             "training_s_one_core": sum(m["wall_time_s"] for m in manifests),
             "this_call_s": time.perf_counter() - start,  # runs already done are reused
         },

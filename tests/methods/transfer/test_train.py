@@ -98,3 +98,13 @@ def test_eap_trains_on_the_quadruped_given_its_observable_parameters(tmp_path):
     fit = manifest["metrics"]["error_fits"][0]
     assert fit["samples"] == 40 and np.isfinite(fit["mse"])
     assert len(manifest["metrics"]["test_returns"]) == 2
+
+
+@pytest.mark.parametrize("task, std", [("cartpole", 1.0), ("quadruped-walk", np.exp(-1.6))])
+def test_a_reference_gait_task_starts_exploring_close_to_its_zero_action(task, std, tmp_path):
+    # On the quadruped, a = 0 follows the reference trot; SB3's std 1 would wreck it.
+    training = TransferTraining(
+        TransferConfig(task=task, method="dr", n_envs=1, test_envs=1), tmp_path, **QUIET
+    )
+    model = training.new_model(training.venv_for("learn"))
+    assert model.policy.log_std.exp().detach().numpy() == pytest.approx(std, rel=1e-5)

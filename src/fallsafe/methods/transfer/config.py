@@ -45,6 +45,20 @@ ERROR_SIZE = {
     "quadruped": 6,
     "assistive": 6,
 }
+# The policy's initial log std of its actions: SB3's 0 (std 1 on [-1, 1] actions) for the
+# gymnasium tasks; smaller where a = 0 already follows a reference gait or assists, so that
+# the first policy explores around it (std 1 on the A1's residual feet falls in every
+# episode; std 0.2 never does) rather than from a wreck of it. The assistive task takes
+# the recovery policy's own default.
+INIT_LOG_STD = {
+    "cartpole": 0.0,
+    "hopper": 0.0,
+    "walker2d": 0.0,
+    "quadruped-in-place": -1.6,
+    "quadruped-walk": -1.6,
+    "quadruped": -1.6,
+    "assistive": -1.0,
+}
 # Default budgets on 2 cores (environment steps per method, EAP's error samples included).
 BUDGET = {
     "cartpole": 200_000,
@@ -97,6 +111,9 @@ class TransferConfig(BaseModel):
     minibatch: int = ppo_field("minibatch", 256)
     learning_rate: float = ppo_field("learning_rate", 3e-4)
     net: LayerWidths | None = Field(None, description="policy MLP [per-task default]")
+    init_log_std: float | None = Field(
+        None, ge=-10, le=2, description="initial log std of the actions [per-task default]"
+    )
     # EAP only
     pretrain_fraction: float = Field(0.2, ge=0, lt=1, description="of the budget, nominal env")
     rounds: int = Field(4, ge=1, description="error-function fits after pre-training")
@@ -124,6 +141,8 @@ class TransferConfig(BaseModel):
             self.total_steps = BUDGET[self.task]
         if self.net is None:
             self.net = NETWORK[self.task]
+        if self.init_log_std is None:
+            self.init_log_std = INIT_LOG_STD[self.task]
         if self.error_size is None:
             self.error_size = ERROR_SIZE[self.task]
         return self
