@@ -188,6 +188,11 @@ def main() -> None:
         "with the identified and with the nominal values",
     )  # fmt: skip
     parser.add_argument(
+        "--told-in-range", action="store_true",
+        help="with --real: tell the policies the identified values clipped into their "
+        "training ranges (transfer_TASK_real_told-in-range.json)",
+    )  # fmt: skip
+    parser.add_argument(
         "--region-trials", type=int, default=3,
         help="assistive: trials per push of each test person's stability region",
     )  # fmt: skip
@@ -198,6 +203,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.real is not None and args.task not in ("quadruped-in-place", "quadruped-walk"):
         parser.error(f"--real tests the A1's tasks on its stand-in robot, not --task {args.task}")
+    if args.told_in_range and args.real is None:
+        parser.error("--told-in-range changes what --real tells the policies: give --real too")
     steps = args.steps or BUDGET[args.task]
     overrides = run_settings(parser, args.set)
     args.root.mkdir(parents=True, exist_ok=True)
@@ -290,9 +297,10 @@ def main() -> None:
         _plot_sensitivity(result["sensitivity"], RESULTS / f"transfer_{args.task}_sensitivity.png")
     path = write(f"transfer_{args.task}.json", result)
     if args.real is not None:
-        real = real_robot(args.task, folders, args.real)
+        real = real_robot(args.task, folders, args.real, told_in_range=args.told_in_range)
         real["budget"] = result["budget"]
-        print(f"real robot -> {write(f'transfer_{args.task}_real.json', real)}")
+        name = f"transfer_{args.task}_real{'_told-in-range' if args.told_in_range else ''}.json"
+        print(f"real robot -> {write(name, real)}")
     _plot(runs, RESULTS / f"transfer_{args.task}.png", args.task)
     for key, row in table.items():
         print(f"{key:14s} normalised return {row['normalised_return_mean']:.3f} "
@@ -344,7 +352,11 @@ REAL_TESTS = {
 
 
 def real_robot(
-    task: str, folders: dict[str, list[str]], sysid_json: Path, episodes: int = 3
+    task: str,
+    folders: dict[str, list[str]],
+    sysid_json: Path,
+    episodes: int = 3,
+    told_in_range: bool = False,
 ) -> dict:
     """Each policy, and the reference gait alone (the zero action), under REAL_TESTS (the
     load adds to the torso's mass) on three robots:
@@ -358,6 +370,9 @@ def real_robot(
       training range; EAP's nominal environment), told them. A policy that does not walk
       here does not walk at all.
 
+    `told_in_range`: the policies are told the identified values clipped into their
+    training ranges (an identified value outside them is an input they never learnt).
+
     Per test: distance covered in 10 s (m), final yaw (deg), falls (of `episodes` per
     policy), and the mean tracking term exp(-20 |q - q_ref|) over each episode (the
     in-place task's score)."""
@@ -370,6 +385,12 @@ def real_robot(
 
     sysid = json.loads(Path(sysid_json).read_text())
     identified = {n: p["fitted"] for n, p in sysid["parameters"].items()}
+    told = dict(identified)
+    if told_in_range:
+        probe = gym.make(TASKS[task])
+        train = probe.unwrapped.space.train
+        probe.close()
+        told = {n: float(np.clip(v, train[n].low, train[n].high)) for n, v in told.items()}
     truth = {**StandInRobot(sysid["stand_in"]["seed"]).reveal(), "sensor_delay": 0.025}
     stand_in_model = {"elliptic_cones": True, "floor_solimp": SOLIMP}
 
@@ -426,15 +447,14 @@ def real_robot(
     nominal = {p.name: p.default for p in probe.unwrapped.parameters}
     probe.close()
     nominal["sensor_delay"] = truth["sensor_delay"]
-    stand_in = on(truth, identified, stand_in_model)
+    stand_in = on(truth, told, stand_in_model)
     models = {
-        "identified_model": on(
-            {**identified, "sensor_delay": truth["sensor_delay"]}, identified, {}
-        ),
+        "identified_model": on({**identified, "sensor_delay": truth["sensor_delay"]}, told, {}),
         "nominal_model": on(nominal, nominal, {}),
     }
     return {
         "identified": identified,
+        "told": told,
         "tests": REAL_TESTS,
         "methods": {m: stand_in[m] for m in folders},
         "reference_only": stand_in["reference_only"],
