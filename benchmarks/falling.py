@@ -45,7 +45,12 @@ from fallsafe.methods.falling import abstract, planner
 from fallsafe.methods.falling.abstract import AbstractFallModel, sample_initial_states
 from fallsafe.methods.falling.config import FallingConfig, PlannerGrid
 from fallsafe.methods.falling.diagnose import diagnose
-from fallsafe.methods.falling.evaluate import compare_abstract, compare_full_body, write_report
+from fallsafe.methods.falling.evaluate import (
+    against_planner,
+    compare_abstract,
+    compare_full_body,
+    write_report,
+)
 from fallsafe.methods.falling.mixture import MixtureOfActorCritics
 from fallsafe.methods.falling.planner import DynamicProgrammingPlanner
 from fallsafe.methods.falling.train import policy_fall
@@ -195,8 +200,7 @@ def score_variants(folders: list[Path], states: int) -> None:
             "settings_changed": {k: v for k, v in config.items() if defaults.get(k) != v},
             "iterations": manifest.get("iterations"),
             "policy_mean_reward": float(p.mean()),
-            "policy_better_fraction": float(np.mean(p > dp + 1e-9)),
-            "policy_not_worse_fraction": float(np.mean(p >= dp - 1e-9)),
+            **against_planner(p, dp),
             "policy_mean_max_impulse": impulse,
             "impulse_against_planner": impulse / dp_impulse - 1.0,
         }

@@ -385,13 +385,15 @@ def real_robot(
 
     sysid = json.loads(Path(sysid_json).read_text())
     identified = {n: p["fitted"] for n, p in sysid["parameters"].items()}
+    truth = {**StandInRobot(sysid["stand_in"]["seed"]).reveal(), "sensor_delay": 0.025}
+    probe = gym.make(TASKS[task]).unwrapped
+    nominal = {p.name: p.default for p in probe.parameters}
+    nominal["sensor_delay"] = truth["sensor_delay"]
+    train = probe.space.train
+    probe.close()
     told = dict(identified)
     if told_in_range:
-        probe = gym.make(TASKS[task])
-        train = probe.unwrapped.space.train
-        probe.close()
         told = {n: float(np.clip(v, train[n].low, train[n].high)) for n, v in told.items()}
-    truth = {**StandInRobot(sysid["stand_in"]["seed"]).reveal(), "sensor_delay": 0.025}
     stand_in_model = {"elliptic_cones": True, "floor_solimp": SOLIMP}
 
     def scores(robot: dict, told: dict, contact_model: dict, task_id: str,
@@ -443,10 +445,6 @@ def real_robot(
             table[method] = rows
         return table
 
-    probe = gym.make(TASKS[task])
-    nominal = {p.name: p.default for p in probe.unwrapped.parameters}
-    probe.close()
-    nominal["sensor_delay"] = truth["sensor_delay"]
     stand_in = on(truth, told, stand_in_model)
     models = {
         "identified_model": on({**identified, "sensor_delay": truth["sensor_delay"]}, told, {}),

@@ -38,6 +38,15 @@ THESIS = {
 }
 
 
+def against_planner(policy: np.ndarray, planner: np.ndarray) -> dict[str, float]:
+    """The fractions of states where the policy's fall score beats the planner's, and where
+    it is not worse (to 1e-9)."""
+    return {
+        "policy_better_fraction": float(np.mean(policy > planner + 1e-9)),
+        "policy_not_worse_fraction": float(np.mean(policy >= planner - 1e-9)),
+    }
+
+
 def compare_abstract(
     net: MixtureOfActorCritics,
     states: int = 1000,
@@ -79,8 +88,7 @@ def compare_abstract(
         "dp_mean_reward": float(d.mean()),
         "policy_mean_max_impulse": float(np.mean(policy_impulses)),
         "dp_mean_max_impulse": float(np.mean(dp_impulses)),
-        "policy_better_fraction": float(np.mean(p > d + 1e-9)),
-        "policy_not_worse_fraction": float(np.mean(p >= d - 1e-9)),
+        **against_planner(p, d),
         "policy_ms": policy_ms,
         "policy_ms_torch": min(decision_ms["torch"]),
         "dp_ms": float(np.mean(dp_s) * 1e3),
