@@ -21,6 +21,7 @@ their checkpoints when killed; `--jobs` trainings run at a time.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -86,18 +87,36 @@ def check_people(config: TransferConfig, seeds: int) -> dict:
     return out
 
 
+POLICY_FILES = ("policy.zip", "error_function.pt")  # what a transfer policy acts with
+
+
+def policy_fingerprint(controller: str) -> str | None:
+    """sha256 over a policy folder's POLICY_FILES (None for a built-in controller such as
+    'zero'): a retrained policy in the same folder has another fingerprint."""
+    folder = Path(controller)
+    if not folder.is_dir():
+        return None
+    digest = hashlib.sha256()
+    for name in POLICY_FILES:
+        if (folder / name).exists():
+            digest.update(name.encode() + (folder / name).read_bytes())
+    return digest.hexdigest()
+
+
 def cached_region(config, path: Path) -> dict:
     """The region `config` describes, read from `path` when it holds one measured under the
-    same settings, else measured and written there (so a killed benchmark resumes)."""
+    same settings with the same policy files, else measured and written there (so a killed
+    benchmark resumes, and a retrained policy is measured again)."""
     from fallsafe.evaluate import evaluate_region
     from fallsafe.files import write_json
 
     settings = json.loads(json.dumps(config.model_dump()))
+    fingerprint = policy_fingerprint(config.controller)
     if path.exists():
         saved = json.loads(path.read_text())
-        if saved.get("config") == settings:
+        if saved.get("config") == settings and saved.get("policy_sha256") == fingerprint:
             return saved
-    result = evaluate_region(config).to_json()
+    result = {**evaluate_region(config).to_json(), "policy_sha256": fingerprint}
     write_json(path, result)
     return result
 

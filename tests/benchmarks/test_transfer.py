@@ -1,0 +1,60 @@
+"""benchmarks/transfer.py's region cache: a region is reused only for the same settings and
+the same policy files."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+
+
+@pytest.fixture
+def transfer(monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    sys.modules.pop("transfer", None)
+    import transfer
+
+    return transfer
+
+
+class FakeRegion:
+    """What evaluate_region returns, as far as the cache reads it."""
+
+    def __init__(self, config, area: float) -> None:
+        self.config, self.area = config, area
+
+    def to_json(self) -> dict:
+        return {"config": self.config.model_dump(mode="json"), "area_N2": self.area}
+
+
+def test_a_cached_region_is_measured_again_for_a_retrained_policy(transfer, tmp_path, monkeypatch):
+    import fallsafe.evaluate
+    from fallsafe.evaluate import RegionConfig
+
+    measured = []
+
+    def evaluate_region(config):
+        measured.append(config.controller)
+        return FakeRegion(config, float(len(measured)))
+
+    monkeypatch.setattr(fallsafe.evaluate, "evaluate_region", evaluate_region)
+    policy = tmp_path / "run"
+    policy.mkdir()
+    (policy / "policy.zip").write_bytes(b"first policy")
+    config = RegionConfig(task="fallsafe/AssistiveTransfer-v0", controller=str(policy))
+    cache = tmp_path / "regions" / "run-person0.json"
+
+    assert transfer.cached_region(config, cache)["area_N2"] == 1.0
+    assert transfer.cached_region(config, cache)["area_N2"] == 1.0  # same policy: reused
+    (policy / "policy.zip").write_bytes(b"retrained policy")
+    assert transfer.cached_region(config, cache)["area_N2"] == 2.0
+    (policy / "error_function.pt").write_bytes(b"an error function")
+    assert transfer.cached_region(config, cache)["area_N2"] == 3.0
+    assert len(measured) == 3
+
+
+def test_a_built_in_controller_has_no_fingerprint(transfer):
+    assert transfer.policy_fingerprint("zero") is None
