@@ -83,3 +83,17 @@ def test_the_sweep_command_trains_its_spec_and_names_a_bad_one(tmp_path, capsys)
     assert exit_info.value.code == 2
     err = capsys.readouterr().err.strip()
     assert "setings" in err and len(err.splitlines()) == 1
+
+
+def test_a_finished_run_stays_current_when_a_setting_is_added_at_its_default():
+    from fallsafe.methods.transfer.config import TransferConfig
+    from fallsafe.sweep import same_settings
+
+    config = TransferConfig(task="cartpole", method="dr", total_steps=5000)
+    saved = config.model_dump(mode="json")
+    older = {k: v for k, v in saved.items() if k != "task_options"}  # saved before it existed
+    assert same_settings(config, saved) and same_settings(config, older)
+    assert not same_settings(config, {**saved, "total_steps": 6000})
+    assert not same_settings(config, {**saved, "task_options": {"reset_noise_scale": 0.0}})
+    assert not same_settings(config, {**saved, "removed_setting": 1})
+    assert not same_settings(config, None)

@@ -109,6 +109,17 @@ def _train(job: _Run) -> dict[str, Any]:
         return {"status": f"failed: {type(err).__name__}: {err}"}
 
 
+def same_settings(config: BaseModel, saved: Any) -> bool:
+    """Whether a finished run's saved config is `config`: read through `config`'s model, so
+    that a setting added since the run, at its default, does not make the run stale."""
+    if not isinstance(saved, dict):
+        return False
+    try:
+        return type(config)(**saved).model_dump(mode="json") == config.model_dump(mode="json")
+    except ValidationError:
+        return False
+
+
 def _train_or_read(job: _Run) -> dict[str, Any]:
     config_path, trainer_path = TRAINERS[job.method]
     config = _load(config_path)(**job.settings)
@@ -116,7 +127,7 @@ def _train_or_read(job: _Run) -> dict[str, Any]:
     manifest_file = folder / "manifest.json"
     if manifest_file.is_file():
         manifest = json.loads(manifest_file.read_text())
-        if manifest.get("config") == config.model_dump(mode="json"):
+        if same_settings(config, manifest.get("config")):
             return {"status": "done", "manifest": manifest}
     resume = checkpoint_exists(folder / "checkpoint")
     folder.mkdir(parents=True, exist_ok=True)

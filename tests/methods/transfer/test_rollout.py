@@ -2,8 +2,8 @@ import gymnasium as gym
 import numpy as np
 
 import fallsafe.tasks  # noqa: F401 - registers the tasks
-from fallsafe.methods.transfer.rollout import evaluate_returns
-from fallsafe.tasks import QUADRUPED_IN_PLACE
+from fallsafe.methods.transfer.rollout import evaluate_episodes, evaluate_returns
+from fallsafe.tasks import CARTPOLE, QUADRUPED_IN_PLACE
 
 
 def test_evaluation_episodes_end_where_the_task_ends_them():
@@ -24,3 +24,19 @@ def test_evaluation_episodes_end_where_the_task_ends_them():
             break
     assert steps == 200
     assert returned == total
+
+
+def test_episodes_say_which_fell_and_take_the_tasks_options():
+    """The pendulum falls under zero force and the quadruped stands to its 10 s; without
+    reset noise (`options`) every seed starts the pendulum alike, so its falls match."""
+
+    def zero(obs: np.ndarray) -> np.ndarray:
+        return np.zeros((len(obs), 12 if obs.shape[1] > 4 else 1))
+
+    (stood,) = evaluate_episodes(QUADRUPED_IN_PLACE, [], zero, [{}], seed=3)
+    assert not stood["fell"]
+    noisy = evaluate_episodes(CARTPOLE, [], zero, [{}] * 4)
+    still = evaluate_episodes(CARTPOLE, [], zero, [{}] * 4, options={"reset_noise_scale": 0.0})
+    assert all(e["fell"] for e in noisy + still)
+    assert len({e["return"] for e in noisy}) > 1 and len({e["return"] for e in still}) == 1
+    assert evaluate_returns(CARTPOLE, [], zero, [{}] * 4) == [e["return"] for e in noisy]

@@ -166,3 +166,16 @@ def test_a_reference_gait_task_starts_exploring_close_to_its_zero_action(task, s
     )
     model = training.new_model(training.venv_for("learn"))
     assert model.policy.log_std.exp().detach().numpy() == pytest.approx(std, rel=1e-5)
+
+
+def test_task_options_reach_the_training_and_error_environments(tmp_path):
+    options = {"reset_noise_scale": 0.0}
+    run = TransferTraining(_config(method="eap", task_options=options), tmp_path, **QUIET)
+    for kind in ("learn", "pretrain"):
+        env = run.venv_for(kind).unwrapped.envs[0].unwrapped
+        assert env._reset_noise_scale == 0.0
+
+
+def test_a_task_option_the_task_does_not_take_is_refused(tmp_path):
+    with pytest.raises(FallsafeError, match="task_options.*push_sideways"):
+        TransferTraining(_config(task_options={"push_sideways": 1.0}), tmp_path, **QUIET)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -143,6 +143,11 @@ class TransferConfig(BaseModel):
     )
     test_envs: int | None = Field(
         None, ge=1, description="unseen testing environments [per-task default]"
+    )
+    task_options: dict[str, Any] = Field(
+        default_factory=dict,
+        description="keyword arguments of the task in training and testing "
+        "(assistive: push_min, push_max, ...)",
     )
     # ablations
     observable: list[str] | None = Field(

@@ -14,7 +14,7 @@ that were taken. `ZeroErrorVecEnv` appends e = 0 (pre-training, and the shape PP
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -112,13 +112,14 @@ def make_vec_env(
     choices: Sequence[dict[str, float]],
     n_envs: int,
     seed: int,
+    options: Mapping[str, Any] | None = None,
 ) -> VecEnv:
     """n_envs copies of `task` observing the parameters `observed`, each episode's values
-    from `choices`."""
+    from `choices`; `options` go to the task."""
 
     def make(i: int) -> Callable[[], gym.Env]:
         def thunk() -> gym.Env:
-            env = gym.make(task, observed=list(observed))
+            env = gym.make(task, observed=list(observed), **(options or {}))
             # Monitor: episode returns reach PPO's ep_info_buffer (the learning curve).
             return Monitor(ParameterSchedule(env, choices, seed * 1000 + i))
 

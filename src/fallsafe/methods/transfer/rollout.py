@@ -8,7 +8,7 @@ environment, both following the policy with e = 0; the target is s_ref^T - s^T.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -44,8 +44,11 @@ class StateRecorder(VecEnvWrapper):
 class EnvBatch:
     """`n` unwrapped copies of a task observing mu, stepped together."""
 
-    def __init__(self, task: str, n: int, observed: Sequence[str]) -> None:
-        self.envs = [gym.make(task, observed=list(observed)).unwrapped for _ in range(n)]
+    def __init__(
+        self, task: str, n: int, observed: Sequence[str], options: Mapping[str, Any] | None = None
+    ) -> None:
+        self.envs = [gym.make(task, observed=list(observed), **(options or {})).unwrapped
+                     for _ in range(n)]  # fmt: skip
         for env in self.envs:
             env.reset(seed=0)
 
@@ -82,11 +85,13 @@ def error_samples(
     rng: np.random.Generator,
     observed: Sequence[str],
     batch: int = 32,
+    options: Mapping[str, Any] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(s0, a0, mu, s_ref^T - s^T) for each state in `states`, with a random validation
-    environment each; both rollouts follow the policy with e = 0. `observed` names mu."""
-    ref_batch = EnvBatch(task, batch, observed)
-    val_batch = EnvBatch(task, batch, observed)
+    environment each; both rollouts follow the policy with e = 0. `observed` names mu;
+    `options` go to the task."""
+    ref_batch = EnvBatch(task, batch, observed, options)
+    val_batch = EnvBatch(task, batch, observed, options)
     rows: list[tuple[np.ndarray, ...]] = []
     for start in range(0, len(states), batch):
         chunk = states[start : start + batch]
@@ -108,23 +113,28 @@ def error_samples(
     return tuple(np.concatenate(col) for col in zip(*rows, strict=True))  # type: ignore[return-value]
 
 
-def evaluate_returns(
+def evaluate_episodes(
     task: str,
     observed: Sequence[str],
     act: Callable[[np.ndarray], np.ndarray],
     environments: Sequence[dict[str, float]],
     seed: int = 0,
     max_steps: int = 1000,
-) -> list[float]:
-    """One deterministic episode per environment, until it ends (terminated, or truncated
-    where the task ends its own episodes) or after `max_steps`: the returns. `act` maps a
-    batch of the task's observations (with the parameters `observed` appended) to actions."""
-    envs = [gym.make(task, observed=list(observed)).unwrapped for _ in environments]
+    options: Mapping[str, Any] | None = None,
+) -> list[dict[str, float | bool]]:
+    """One deterministic episode per environment (episode i reset with seed + i), until it
+    ends (terminated, or truncated where the task ends its own episodes) or after
+    `max_steps`: each episode's return and whether it terminated (the task's fall). `act`
+    maps a batch of the task's observations (with the parameters `observed` appended) to
+    actions; `options` go to the task."""
+    envs = [gym.make(task, observed=list(observed), **(options or {})).unwrapped
+            for _ in environments]  # fmt: skip
     obs = np.array(
         [env.reset(seed=seed + i, options={"params": values})[0]
          for i, (env, values) in enumerate(zip(envs, environments, strict=True))]
     )  # fmt: skip
     returns = np.zeros(len(envs))
+    fell = np.zeros(len(envs), bool)
     alive = np.ones(len(envs), bool)
     for _ in range(max_steps):
         if not alive.any():
@@ -132,6 +142,20 @@ def evaluate_returns(
         actions = act(obs)
         for i in np.flatnonzero(alive):
             o, r, terminated, truncated, _ = envs[i].step(actions[i])
-            obs[i], returns[i] = o, returns[i] + r
+            obs[i], returns[i], fell[i] = o, returns[i] + r, terminated
             alive[i] = not (terminated or truncated)
-    return returns.tolist()
+    return [{"return": float(r), "fell": bool(f)} for r, f in zip(returns, fell, strict=True)]
+
+
+def evaluate_returns(
+    task: str,
+    observed: Sequence[str],
+    act: Callable[[np.ndarray], np.ndarray],
+    environments: Sequence[dict[str, float]],
+    seed: int = 0,
+    max_steps: int = 1000,
+    options: Mapping[str, Any] | None = None,
+) -> list[float]:
+    """`evaluate_episodes`' returns."""
+    episodes = evaluate_episodes(task, observed, act, environments, seed, max_steps, options)
+    return [float(e["return"]) for e in episodes]

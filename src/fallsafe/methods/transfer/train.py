@@ -55,6 +55,17 @@ def error_function_seed(seed: int) -> int:
     return int(np.random.SeedSequence([seed, ERROR_FUNCTION_STREAM]).generate_state(1)[0])
 
 
+def _make_task(config: TransferConfig) -> gym.Env:
+    """The run's task with its `task_options`; options the task does not take are refused."""
+    try:
+        return gym.make(config.task_id, **config.task_options)
+    except (TypeError, FallsafeError) as err:
+        raise FallsafeError(
+            f"task_options {config.task_options}: {err}; expected keyword arguments of "
+            f"{config.task_id}"
+        ) from None
+
+
 class _Curve(BaseCallback):
     """A learning-curve row per PPO iteration: steps counted so far and the mean return."""
 
@@ -82,7 +93,7 @@ class TransferTraining(TrainingRun):
     def __init__(self, config: TransferConfig, out: Path, resume: bool = False, log=print):
         super().__init__(config, out, resume, log)
         self.method = f"transfer/{config.method}"
-        probe = gym.make(config.task_id)
+        probe = _make_task(config)
         self.state_dim = probe.observation_space.shape[0]
         self.action_dim = probe.action_space.shape[0]
         self.space = probe.unwrapped.parameter_space()
@@ -136,9 +147,14 @@ class TransferTraining(TrainingRun):
     def venv_for(self, kind: str):
         c = self.config
         if kind == "learn":
-            return make_vec_env(c.task_id, self.observed, self.environments.train, c.n_envs, c.seed)
+            return make_vec_env(
+                c.task_id, self.observed, self.environments.train, c.n_envs, c.seed,
+                c.task_options,
+            )  # fmt: skip
         choices = [self.environments.reference] if kind == "pretrain" else self.environments.train
-        recorder = StateRecorder(make_vec_env(c.task_id, self.mu, choices, c.n_envs, c.seed + 1))
+        recorder = StateRecorder(
+            make_vec_env(c.task_id, self.mu, choices, c.n_envs, c.seed + 1, c.task_options)
+        )
         self.recorder = recorder
         if kind == "pretrain":
             return ZeroErrorVecEnv(recorder, self.error_fn.error_dim)
@@ -164,6 +180,7 @@ class TransferTraining(TrainingRun):
             c.task_id, self.mean_action, [states[i] for i in picks],
             self.environments.validation, self.environments.reference,
             c.horizon, self.error_fn.error_dim, self.state_dim, rng, self.mu,
+            options=c.task_options,
         )  # fmt: skip
         self.error_steps += len(picks) * 2 * c.horizon
         fit = {"samples": len(picks), "target_variance": float(np.mean(np.var(target, axis=0)))}
@@ -241,10 +258,13 @@ class TransferTraining(TrainingRun):
         testing = self.environments.testing(c.test_envs)
         self.log(f"zero-shot test on {len(testing)} unseen environments ...")
         act = self.controller().act
-        returns = evaluate_returns(c.task_id, self.observed, act, testing, seed=c.seed)
-        nominal = evaluate_returns(
-            c.task_id, self.observed, act, [self.environments.space.defaults()], seed=c.seed
+        returns = evaluate_returns(
+            c.task_id, self.observed, act, testing, seed=c.seed, options=c.task_options
         )
+        nominal = evaluate_returns(
+            c.task_id, self.observed, act, [self.environments.space.defaults()], seed=c.seed,
+            options=c.task_options,
+        )  # fmt: skip
         save_model(self.model, self.out / "policy.zip")
         if c.method == "eap":
             self.error_fn.save(self.out / "error_function.pt")
@@ -261,7 +281,7 @@ class TransferTraining(TrainingRun):
         return self.write_results(
             f"zero-shot transfer: {c.task}, {c.method}",
             task=c.task_id,
-            task_kwargs={"observed": self.observed},
+            task_kwargs={**c.task_options, "observed": self.observed},
             algorithm="PPO",
             iterations=self.chunk,
             steps=int(self.model.num_timesteps) + self.error_steps,
