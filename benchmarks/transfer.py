@@ -1,7 +1,8 @@
 """Zero-shot transfer (thesis chapter 5): EAP against DR and UP on unseen dynamics.
 
 Trains each method for `--seeds` seeds as one `fallsafe.sweep` (two runs at a time, one
-per core; each run's folder under --root/TASK-STEPSk/), then writes
+per core; each run's folder under --root/TASK-STEPSk/, with a tag of the --set settings
+when there are any), then writes
 benchmarks/results/transfer_TASK.json and transfer_TASK.png: the
 learning curves (EAP's error-function samples counted in its budget) and the zero-shot
 normalised return (return / the task's maximum; for the walkers, the best return any run
@@ -12,7 +13,10 @@ error against the projected one; `--ablation reference` EAP with three reference
 environments drawn from the training ranges; `--ablation split` EAP and DR with three
 random splits of the parameters into observable and hidden; `--ablation-seeds N` runs the
 ablations on the first N seeds only (the three methods keep `--seeds`). Runs resume from
-their checkpoints when killed; `--jobs` trainings run at a time.
+their checkpoints when killed; `--jobs` trainings run at a time. `--push-study EPISODES`
+(assistive) measures, instead, where the device's region goes: falls and returns of the
+idle device, every policy and DR trained on pushes around the boundary, on the training
+pushes and on pushes around the boundary.
 
     python benchmarks/transfer.py --task cartpole --seeds 4
     python benchmarks/transfer.py --task hopper --seeds 4 --ablation-seeds 1 --ablation horizon
@@ -214,6 +218,13 @@ def main() -> None:
         "transfer_TASK_error_study.json",
     )  # fmt: skip
     parser.add_argument(
+        "--push-study", type=int, default=None, metavar="EPISODES",
+        help="assistive: only where the policies' region goes (falls and returns of the "
+        "idle device, every policy and DR trained on boundary pushes, on the training "
+        "pushes and on pushes around the boundary, EPISODES per testing person): "
+        "transfer_assistive_push_study.json",
+    )  # fmt: skip
+    parser.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE",
         help="a setting of every run (docs/transfer.md lists them), e.g. error_samples=200",
     )  # fmt: skip
@@ -222,6 +233,10 @@ def main() -> None:
         parser.error(f"--real tests the A1's tasks on its stand-in robot, not --task {args.task}")
     if args.error_study is not None and args.error_study < MIN_STATES:
         parser.error(f"--error-study {args.error_study}: expected at least {MIN_STATES} states")
+    if args.push_study is not None and (args.task != "assistive" or args.push_study < 1):
+        parser.error(
+            f"--push-study {args.push_study}: expected --task assistive and at least 1 episode"
+        )
     if args.seeds < 1:
         parser.error(f"--seeds {args.seeds}: expected at least 1")
     if args.told_in_range and args.real is None:
@@ -233,6 +248,12 @@ def main() -> None:
         parser.error(f"--ablation-seeds must be between 1 and --seeds ({args.seeds})")
     seeds = range(args.ablation_seeds or args.seeds)
     labelled = sweep_runs(args.task, args.seeds, args.ablation, len(seeds))
+    if args.push_study is not None:
+        labelled += [
+            (name.removeprefix("dr "), {"method": "dr", "seed": s, "task_options": options})
+            for name, options in PUSH_STUDY_RUNS.items()
+            for s in range(args.seeds)
+        ]
     sweep = SweepConfig(
         method="transfer",
         settings={
@@ -246,10 +267,15 @@ def main() -> None:
     start = time.perf_counter()
     if args.task == "assistive":
         checked_people = check_people(TransferConfig(**sweep.settings), args.seeds)
-    # the budget is in the folder's name: a run at another budget is another run
-    sweep_root = args.root / f"{args.task}-{steps // 1000}k"
+    # the budget and the --set settings are in the folder's name: a run under other
+    # settings is another run, and never trains over this one's folders
+    settings_tag = hashlib.sha256(json.dumps(overrides, sort_keys=True).encode()).hexdigest()
+    sweep_root = args.root / (
+        f"{args.task}-{steps // 1000}k" + (f"-set-{settings_tag[:8]}" if overrides else "")
+    )
     table_of_runs = run_sweep(sweep, sweep_root, args.jobs)
-    folders = {}
+    folders: dict[str, list[str]] = {}  # the methods' own runs
+    labelled_folders: dict[str, list[str]] = {}  # ablations' and the push study's runs
     manifests = []
     for (label, own), row in zip(labelled, table_of_runs["runs"], strict=True):
         if row["status"].startswith("failed"):
@@ -257,8 +283,18 @@ def main() -> None:
         manifest = json.loads((Path(row["folder"]) / "manifest.json").read_text())
         manifest["curve"] = json.loads((Path(row["folder"]) / "curve.json").read_text())
         manifests.append(manifest)
-        if not label:
-            folders.setdefault(own["method"], []).append(row["folder"])
+        key = own["method"] + (f" {label}" if label else "")
+        (labelled_folders if label else folders).setdefault(key, []).append(row["folder"])
+    if args.push_study is not None:
+        people = manifests[0]["environments"]["testing"]
+        controllers = {"idle": ["zero"], **folders}
+        controllers.update({name: labelled_folders[name] for name in PUSH_STUDY_RUNS})
+        study = push_study(controllers, people, args.push_study)
+        study["budget"] = {"steps_per_run": steps, "seeds": args.seeds}
+        study["runs_task_options"] = PUSH_STUDY_RUNS
+        study["this_call_s"] = time.perf_counter() - start  # with any training it did
+        print(f"push study -> {write('transfer_assistive_push_study.json', study)}")
+        return
     if args.error_study is not None:
         study = error_study_table(folders["eap"], args.error_study)
         study["budget"] = {"steps_per_run": steps, "seeds": args.seeds, "states": args.error_study}
@@ -335,6 +371,94 @@ def main() -> None:
         print(f"the reference alone normalised return {reference['normalised_return_mean']:.3f}")
     print(f"EAP over DR {result['eap_over_dr']:+.0%}, over UP {result['eap_over_up']:+.0%} "
           f"(thesis +60..116%, +12..77%) -> {path}")  # fmt: skip
+
+
+#: The push study's push bands (N): the task's training pushes, and a band around the
+#: testing people's idle boundary (their mean regions' radii 700-1000 N).
+PUSH_BANDS = {"training": (0.0, 800.0), "boundary": (400.0, 1200.0)}
+#: The runs the push study adds (DR, every seed): trained on the boundary band, and so with
+#: three times the device's torque (chapter 4's device-effect study: 30 N m hardly moves
+#: the person's servoed hips, 90 N m overcomes them).
+PUSH_STUDY_RUNS = {
+    "dr boundary-trained": {"push_min": 400.0, "push_max": 1200.0},
+    "dr boundary-trained 90Nm": {"push_min": 400.0, "push_max": 1200.0, "torque_limit": 90.0},
+}
+
+
+def _push_episodes(job: tuple) -> list[dict]:
+    """One controller's episodes on one push band: (folder or 'zero', observed, people,
+    episodes per person, (push_min, push_max)); a policy acts in its own task (its
+    task_options, such as its torque limit), with the band's pushes."""
+    import torch
+
+    from fallsafe.methods.transfer.config import TASKS
+    from fallsafe.methods.transfer.policy import TransferPolicy
+    from fallsafe.methods.transfer.rollout import evaluate_episodes
+
+    folder, observed, people, episodes, (low, high) = job
+    torch.set_num_threads(1)
+    options = {}
+    if folder == "zero":
+        act = ZeroAction(4).act
+    else:
+        policy, manifest = TransferPolicy.load(folder)
+        act, options = policy.act, manifest["config"].get("task_options", {})
+    environments = [person for person in people for _ in range(episodes)]
+    return evaluate_episodes(
+        TASKS["assistive"], observed, act, environments, seed=50_000,
+        options={**options, "push_min": low, "push_max": high},
+    )  # fmt: skip
+
+
+def push_study(controllers: dict[str, list[str]], people: list[dict], episodes: int) -> dict:
+    """Falls and returns of each controller (name: folders, or ['zero'] for the idle
+    device) on each of PUSH_BANDS: `episodes` 8 s episodes per testing person, one 50 ms
+    pelvis push each (any direction, onset 1-7 s), the same pushes for every controller;
+    deterministic actions. Per controller: each folder's fall fraction and mean return,
+    their mean and spread, and the falls it prevents and causes against the idle device on
+    the same pushes."""
+    from fallsafe.evaluate.executor import run_jobs
+
+    def observed(folder: str) -> list[str]:
+        if folder == "zero":
+            return []
+        return json.loads((Path(folder) / "manifest.json").read_text())["observed"]
+
+    jobs = [
+        (folder, observed(folder), people, episodes, band)
+        for band in PUSH_BANDS.values()
+        for folders in controllers.values()
+        for folder in folders
+    ]
+    results = iter(run_jobs(_push_episodes, jobs, workers=2))
+    out: dict = {}
+    for band_name in PUSH_BANDS:
+        band: dict = {}
+        for name, folders in controllers.items():
+            band[name] = [next(results) for _ in folders]
+        idle = np.array([e["fell"] for e in band["idle"][0]])
+        table = {}
+        for name, runs in band.items():
+            falls = np.array([[e["fell"] for e in run] for run in runs])
+            returns = np.array([[e["return"] for e in run] for run in runs])
+            table[name] = {
+                "fall_fraction_per_run": falls.mean(axis=1).tolist(),
+                "fall_fraction_mean": float(falls.mean()),
+                "fall_fraction_std_over_runs": float(falls.mean(axis=1).std()),
+                "mean_return_per_run": returns.mean(axis=1).tolist(),
+                "mean_return_mean": float(returns.mean()),
+                "falls_prevented_per_run": (idle & ~falls).sum(axis=1).tolist(),
+                "falls_caused_per_run": (~idle & falls).sum(axis=1).tolist(),
+            }
+            print(
+                f"  {band_name} {PUSH_BANDS[band_name]} N, {name}: falls "
+                f"{table[name]['fall_fraction_mean']:.3f}, return "
+                f"{table[name]['mean_return_mean']:.1f}",
+                flush=True,
+            )
+        out[band_name] = {"push_N": list(PUSH_BANDS[band_name]), "controllers": table}
+    out["episodes"] = {"per_person": episodes, "people": len(people), "seed": 50_000}
+    return out
 
 
 def error_study_table(folders: list[str], states: int) -> dict:
