@@ -16,7 +16,8 @@ ablations on the first N seeds only (the three methods keep `--seeds`). Runs res
 their checkpoints when killed; `--jobs` trainings run at a time. `--push-study EPISODES`
 (assistive) measures, instead, where the device's region goes: falls and returns of the
 idle device, every policy and DR trained on pushes around the boundary, on the training
-pushes and on pushes around the boundary.
+pushes and on pushes around the boundary; and the idle device's learning curve on DR's own
+training episodes beside DR's and UP's.
 
     python benchmarks/transfer.py --task cartpole --seeds 4
     python benchmarks/transfer.py --task hopper --seeds 4 --ablation-seeds 1 --ablation horizon
@@ -290,6 +291,8 @@ def main() -> None:
         controllers = {"idle": ["zero"], **folders}
         controllers.update({name: labelled_folders[name] for name in PUSH_STUDY_RUNS})
         study = push_study(controllers, people, args.push_study)
+        study["training_curves"] = training_curves(folders, min(steps, CURVE_STEPS))
+        study["training_curves_steps"] = min(steps, CURVE_STEPS)
         study["budget"] = {"steps_per_run": steps, "seeds": args.seeds}
         study["runs_task_options"] = PUSH_STUDY_RUNS
         study["this_call_s"] = time.perf_counter() - start  # with any training it did
@@ -376,6 +379,8 @@ def main() -> None:
 #: The push study's push bands (N): the task's training pushes, and a band around the
 #: testing people's idle boundary (their mean regions' radii 700-1000 N).
 PUSH_BANDS = {"training": (0.0, 800.0), "boundary": (400.0, 1200.0)}
+#: How much of each DR run's training the push study replays with the idle device.
+CURVE_STEPS = 100_000
 #: The runs the push study adds (DR, every seed): trained on the boundary band, and so with
 #: three times the device's torque (chapter 4's device-effect study: 30 N m hardly moves
 #: the person's servoed hips, 90 N m overcomes them).
@@ -408,6 +413,58 @@ def _push_episodes(job: tuple) -> list[dict]:
         TASKS["assistive"], observed, act, environments, seed=50_000,
         options={**options, "push_min": low, "push_max": high},
     )  # fmt: skip
+
+
+def _idle_curve(job: tuple) -> list[dict]:
+    """The idle device's learning curve on a DR run's own training episodes: (the run's
+    folder, steps). The same environments, seeds and curve rows as the run's (the mean
+    return of the last 100 episodes after each PPO iteration), zero torques."""
+    from fallsafe.methods.transfer.config import TransferConfig
+    from fallsafe.methods.transfer.envs import make_vec_env
+
+    folder, steps = job
+    manifest = json.loads((Path(folder) / "manifest.json").read_text())
+    c = TransferConfig(**manifest["config"])
+    venv = make_vec_env(
+        c.task_id, [], manifest["environments"]["train"], c.n_envs, c.seed, c.task_options
+    )
+    venv.reset()
+    returns: list[float] = []
+    curve = []
+    for iteration in range(steps // (c.n_envs * c.n_steps)):
+        for _ in range(c.n_steps):
+            *_, infos = venv.step(np.zeros((c.n_envs, venv.action_space.shape[0])))
+            returns += [info["episode"]["r"] for info in infos if "episode" in info]
+        steps_so_far = (iteration + 1) * c.n_envs * c.n_steps
+        curve.append({"steps": steps_so_far, "mean_return": float(np.mean(returns[-100:]))})
+    return curve
+
+
+def training_curves(folders: dict[str, list[str]], steps: int) -> dict:
+    """Per seed: the idle device's learning curve on DR's training episodes (`_idle_curve`,
+    the first `steps`) beside DR's and UP's own (the same episodes: both draw them from the
+    seed), their correlations, and each method's mean curve over the idle device's."""
+    from fallsafe.evaluate.executor import run_jobs
+
+    idle = list(run_jobs(_idle_curve, [(f, steps) for f in folders["dr"]], workers=2))
+    out = {}
+    for seed, curve in enumerate(idle):
+        row: dict = {"idle": curve}
+        base = np.array([c["mean_return"] for c in curve])
+        for method in ("dr", "up"):
+            own = json.loads((Path(folders[method][seed]) / "curve.json").read_text())
+            values = np.array([c["mean_return"] for c in own[: len(curve)]])
+            row[method] = own[: len(curve)]
+            row[f"correlation_idle_{method}"] = float(np.corrcoef(base, values)[0, 1])
+            row[f"{method}_over_idle_mean"] = float(np.mean(values / base))
+        out[str(seed)] = row
+        print(
+            f"  seed {seed}: the idle device's curve on DR's episodes correlates "
+            f"{row['correlation_idle_dr']:.2f} with DR's, {row['correlation_idle_up']:.2f} "
+            f"with UP's; DR / idle {row['dr_over_idle_mean']:.3f}",
+            flush=True,
+        )
+    return out
 
 
 def push_study(controllers: dict[str, list[str]], people: list[dict], episodes: int) -> dict:
