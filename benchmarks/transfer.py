@@ -253,7 +253,7 @@ def main() -> None:
         labelled += [
             (name.removeprefix("dr "), {"method": "dr", "seed": s, "task_options": options})
             for name, options in PUSH_STUDY_RUNS.items()
-            for s in range(args.seeds)
+            for s in range(min(args.seeds, PUSH_STUDY_SEEDS))
         ]
     sweep = SweepConfig(
         method="transfer",
@@ -381,9 +381,12 @@ def main() -> None:
 PUSH_BANDS = {"training": (0.0, 800.0), "boundary": (400.0, 1200.0)}
 #: How much of each DR run's training the push study replays with the idle device.
 CURVE_STEPS = 100_000
-#: The runs the push study adds (DR, every seed): trained on the boundary band, and so with
-#: three times the device's torque (chapter 4's device-effect study: 30 N m hardly moves
-#: the person's servoed hips, 90 N m overcomes them).
+#: Seeds of each run the push study adds: on boundary pushes most episodes fall, and each
+#: new episode walks its 1-7 s to the push, so such a run takes about twice as long.
+PUSH_STUDY_SEEDS = 2
+#: The runs the push study adds (DR, the first PUSH_STUDY_SEEDS seeds): trained on the
+#: boundary band, and so with three times the device's torque (chapter 4's device-effect
+#: study: 30 N m hardly moves the person's servoed hips, 90 N m overcomes them).
 PUSH_STUDY_RUNS = {
     "dr boundary-trained": {"push_min": 400.0, "push_max": 1200.0},
     "dr boundary-trained 90Nm": {"push_min": 400.0, "push_max": 1200.0, "torque_limit": 90.0},
