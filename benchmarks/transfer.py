@@ -293,6 +293,9 @@ def main() -> None:
         study = push_study(controllers, people, args.push_study)
         study["training_curves"] = training_curves(folders, min(steps, CURVE_STEPS))
         study["training_curves_steps"] = min(steps, CURVE_STEPS)
+        _plot_training_curves(
+            study["training_curves"], RESULTS / "transfer_assistive_training_curves.png"
+        )
         study["budget"] = {"steps_per_run": steps, "seeds": args.seeds}
         study["runs_task_options"] = PUSH_STUDY_RUNS
         study["this_call_s"] = time.perf_counter() - start  # with any training it did
@@ -470,54 +473,79 @@ def training_curves(folders: dict[str, list[str]], steps: int) -> dict:
     return out
 
 
-def push_study(controllers: dict[str, list[str]], people: list[dict], episodes: int) -> dict:
+def push_study(controllers: dict[str, list[str]], testing: list[dict], episodes: int) -> dict:
     """Falls and returns of each controller (name: folders, or ['zero'] for the idle
-    device) on each of PUSH_BANDS: `episodes` 8 s episodes per testing person, one 50 ms
-    pelvis push each (any direction, onset 1-7 s), the same pushes for every controller;
-    deterministic actions. Per controller: each folder's fall fraction and mean return,
-    their mean and spread, and the falls it prevents and causes against the idle device on
-    the same pushes."""
+    device) on each of PUSH_BANDS, `episodes` 8 s episodes per person, one 50 ms pelvis
+    push each (any direction, onset 1-7 s), deterministic actions: on the `testing`
+    people, and on each run's own training people (the idle device on each seed's). The
+    same pushes for every controller on the same people. Per controller and band: each
+    run's fall fraction and mean return, their mean and spread, and the falls it prevents
+    and causes against the idle device on the same pushes."""
     from fallsafe.evaluate.executor import run_jobs
 
-    def observed(folder: str) -> list[str]:
-        if folder == "zero":
-            return []
-        return json.loads((Path(folder) / "manifest.json").read_text())["observed"]
+    def manifest(folder: str) -> dict:
+        return json.loads((Path(folder) / "manifest.json").read_text())
 
-    jobs = [
-        (folder, observed(folder), people, episodes, band)
-        for band in PUSH_BANDS.values()
-        for folders in controllers.values()
-        for folder in folders
-    ]
-    results = iter(run_jobs(_push_episodes, jobs, workers=2))
+    runs = [(name, f) for name, folders in controllers.items() for f in folders if f != "zero"]
+    seed_people = {}  # each seed's training people, as its runs drew them
+    for _, folder in runs:
+        m = manifest(folder)
+        seed_people.setdefault(m["config"]["seed"], m["environments"]["train"])
+    jobs, keys = [], []
+    for band_name, band in PUSH_BANDS.items():
+        jobs.append(("zero", [], testing, episodes, band))
+        keys.append((band_name, "testing", "idle", None))
+        for seed, people in sorted(seed_people.items()):
+            jobs.append(("zero", [], people, episodes, band))
+            keys.append((band_name, "training", "idle", seed))
+        for name, folder in runs:
+            m = manifest(folder)
+            for where, people in (("testing", testing), ("training", m["environments"]["train"])):
+                jobs.append((folder, m["observed"], people, episodes, band))
+                keys.append((band_name, where, name, m["config"]["seed"]))
+    found: dict = {}
+    for (band_name, where, name, seed), result in zip(
+        keys, run_jobs(_push_episodes, jobs, workers=2), strict=True
+    ):
+        found.setdefault((band_name, where), {}).setdefault(name, []).append((seed, result))
     out: dict = {}
-    for band_name in PUSH_BANDS:
-        band: dict = {}
-        for name, folders in controllers.items():
-            band[name] = [next(results) for _ in folders]
-        idle = np.array([e["fell"] for e in band["idle"][0]])
+    for (band_name, where), by_name in found.items():
+        idle = {seed: np.array([e["fell"] for e in r]) for seed, r in by_name["idle"]}
         table = {}
-        for name, runs in band.items():
-            falls = np.array([[e["fell"] for e in run] for run in runs])
-            returns = np.array([[e["return"] for e in run] for run in runs])
+        for name, results in by_name.items():
+            falls = np.array([[e["fell"] for e in r] for _, r in results])
+            returns = np.array([[e["return"] for e in r] for _, r in results])
+            # against the idle device on the same people and pushes
+            base = np.array([idle[None if where == "testing" else s] for s, _ in results])
             table[name] = {
+                "seeds": [s for s, _ in results],
                 "fall_fraction_per_run": falls.mean(axis=1).tolist(),
                 "fall_fraction_mean": float(falls.mean()),
+                "idle_fall_fraction_same_people": float(base.mean()),
                 "fall_fraction_std_over_runs": float(falls.mean(axis=1).std()),
                 "mean_return_per_run": returns.mean(axis=1).tolist(),
                 "mean_return_mean": float(returns.mean()),
-                "falls_prevented_per_run": (idle & ~falls).sum(axis=1).tolist(),
-                "falls_caused_per_run": (~idle & falls).sum(axis=1).tolist(),
+                "falls_prevented_per_run": (base & ~falls).sum(axis=1).tolist(),
+                "falls_caused_per_run": (~base & falls).sum(axis=1).tolist(),
             }
             print(
-                f"  {band_name} {PUSH_BANDS[band_name]} N, {name}: falls "
+                f"  {where} people, {band_name} {PUSH_BANDS[band_name]} N, {name}: falls "
                 f"{table[name]['fall_fraction_mean']:.3f}, return "
-                f"{table[name]['mean_return_mean']:.1f}",
+                f"{table[name]['mean_return_mean']:.1f}, prevented "
+                f"{sum(table[name]['falls_prevented_per_run'])}, caused "
+                f"{sum(table[name]['falls_caused_per_run'])}",
                 flush=True,
             )
-        out[band_name] = {"push_N": list(PUSH_BANDS[band_name]), "controllers": table}
-    out["episodes"] = {"per_person": episodes, "people": len(people), "seed": 50_000}
+        out.setdefault(f"{where}_people", {})[band_name] = {
+            "push_N": list(PUSH_BANDS[band_name]),
+            "controllers": table,
+        }
+    out["episodes"] = {
+        "per_person": episodes,
+        "testing_people": len(testing),
+        "training_people_per_seed": len(next(iter(seed_people.values()))),
+        "seed": 50_000,
+    }
     return out
 
 
@@ -792,6 +820,30 @@ def _splits(task: str, n: int) -> list[list[str]]:
     rng = np.random.default_rng(2021)
     size = len(space.subset(True))
     return [sorted(rng.choice(space.names, size=size, replace=False).tolist()) for _ in range(n)]
+
+
+def _plot_training_curves(curves: dict, path: Path) -> None:
+    """One panel per seed: the idle device's learning curve on DR's training episodes
+    beside DR's and UP's own."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(curves), figsize=(3.2 * len(curves), 2.8), sharey=True)
+    for ax, (seed, row) in zip(np.atleast_1d(axes), curves.items(), strict=True):
+        for name, style in (("idle", "k-"), ("dr", "C1--"), ("up", "C2:")):
+            steps = [c["steps"] for c in row[name]]
+            ax.plot(steps, [c["mean_return"] for c in row[name]], style, label=name, lw=1.4)
+        ax.set_title(f"seed {seed}: r = {row['correlation_idle_dr']:.2f} (idle, DR)", fontsize=9)
+        ax.set_xlabel("environment steps", fontsize=8)
+        ax.tick_params(labelsize=7)
+    np.atleast_1d(axes)[0].set_ylabel("mean return, last 100 episodes", fontsize=8)
+    np.atleast_1d(axes)[0].legend(fontsize=7)
+    fig.suptitle("the idle device on DR's own training episodes", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def _plot(runs: dict[str, list[dict]], path: Path, task: str) -> None:
