@@ -54,11 +54,13 @@ def policy_states(
     environments: list[dict[str, float]],
     n: int,
     seed: int = 0,
+    options: dict[str, Any] | None = None,
 ) -> list[tuple[np.ndarray, np.ndarray, float]]:
     """`n` simulator states from the policy's own deterministic rollouts, every 10th step,
-    in up to 8 copies, each episode's parameters drawn from `environments`."""
+    in up to 8 copies, each episode's parameters drawn from `environments`; `options` go
+    to the task."""
     recorder = StateRecorder(
-        make_vec_env(task, observed, environments, min(8, len(environments)), seed),
+        make_vec_env(task, observed, environments, min(8, len(environments)), seed, options),
         every=10,
         capacity=n,
     )
@@ -94,6 +96,7 @@ def error_study(
     if test_envs is not None and test_envs < 1:
         raise FallsafeError(f"error study: test_envs {test_envs}, expected at least 1")
     task, mu = manifest["task"], list(manifest["observed"])
+    options = manifest["config"].get("task_options", {})  # the run's own task
     environments = manifest["environments"]
     nu = [n for n in gym.make(task).unwrapped.parameter_space().names if n not in mu]
     k, state_dim = policy.error_fn.error_dim, policy.state_dim
@@ -108,14 +111,20 @@ def error_study(
     testing = environments["testing"][:test_envs]
     own_seed = manifest["config"]["seed"]
     returns = {
-        name: float(np.mean(evaluate_returns(task, mu, with_error(change), testing, seed=own_seed)))
+        name: float(
+            np.mean(
+                evaluate_returns(
+                    task, mu, with_error(change), testing, seed=own_seed, options=options
+                )
+            )
+        )
         for name, change in (
             ("as_trained", lambda e: e),
             ("zero", np.zeros_like),
             ("shuffled", lambda e: e[rng.permutation(len(e))]),
         )
     }
-    recorded = policy_states(policy, task, mu, environments["train"], states, seed)
+    recorded = policy_states(policy, task, mu, environments["train"], states, seed, options)
 
     def mean_action(obs: np.ndarray) -> np.ndarray:
         return policy.mean_action(without_hidden(obs, state_dim, len(mu), len(nu)))
@@ -127,6 +136,7 @@ def error_study(
         s0, a0, observed, target = error_samples(
             task, mean_action, recorded, environments[pool], environments["reference"],
             horizon, k, state_dim, np.random.default_rng([seed, 1]), mu + nu,
+            options=options,
         )  # fmt: skip
         inputs = {"mu": observed[:, : len(mu)], "mu_nu": observed}
         row: dict[str, Any] = {
