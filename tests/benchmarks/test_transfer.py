@@ -58,3 +58,21 @@ def test_a_cached_region_is_measured_again_for_a_retrained_policy(transfer, tmp_
 
 def test_a_built_in_controller_has_no_fingerprint(transfer):
     assert transfer.policy_fingerprint("zero") is None
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--task", "cartpole", "--push-study", "20"], "--push-study 20: expected --task"),
+        (["--task", "assistive", "--push-study", "0"], "--push-study 0: expected --task assistive"),
+        (["--seeds", "0"], "--seeds 0: expected at least 1"),
+    ],
+)
+def test_bad_arguments_are_refused_by_name_before_anything_runs(
+    transfer, monkeypatch, capsys, tmp_path, argv, message
+):
+    monkeypatch.setattr(sys, "argv", ["transfer.py", "--root", str(tmp_path), *argv])
+    with pytest.raises(SystemExit):
+        transfer.main()
+    assert message in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())  # nothing trained or written
