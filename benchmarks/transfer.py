@@ -483,13 +483,10 @@ def push_study(controllers: dict[str, list[str]], testing: list[dict], episodes:
     and causes against the idle device on the same pushes."""
     from fallsafe.evaluate.executor import run_jobs
 
-    def manifest(folder: str) -> dict:
-        return json.loads((Path(folder) / "manifest.json").read_text())
-
     runs = [(name, f) for name, folders in controllers.items() for f in folders if f != "zero"]
+    manifests = {f: json.loads((Path(f) / "manifest.json").read_text()) for _, f in runs}
     seed_people = {}  # each seed's training people, as its runs drew them
-    for _, folder in runs:
-        m = manifest(folder)
+    for m in manifests.values():
         seed_people.setdefault(m["config"]["seed"], m["environments"]["train"])
     jobs, keys = [], []
     for band_name, band in PUSH_BANDS.items():
@@ -499,7 +496,7 @@ def push_study(controllers: dict[str, list[str]], testing: list[dict], episodes:
             jobs.append(("zero", [], people, episodes, band))
             keys.append((band_name, "training", "idle", seed))
         for name, folder in runs:
-            m = manifest(folder)
+            m = manifests[folder]
             for where, people in (("testing", testing), ("training", m["environments"]["train"])):
                 jobs.append((folder, m["observed"], people, episodes, band))
                 keys.append((band_name, where, name, m["config"]["seed"]))
