@@ -251,8 +251,8 @@ def main() -> None:
     labelled = sweep_runs(args.task, args.seeds, args.ablation, len(seeds))
     if args.push_study is not None:
         labelled += [
-            (name.removeprefix("dr "), {"method": "dr", "seed": s, "task_options": options})
-            for name, options in PUSH_STUDY_RUNS.items()
+            (name.removeprefix("dr "), {"method": "dr", "seed": s, **settings})
+            for name, settings in PUSH_STUDY_RUNS.items()
             for s in range(min(args.seeds, PUSH_STUDY_SEEDS))
         ]
     sweep = SweepConfig(
@@ -297,7 +297,7 @@ def main() -> None:
             study["training_curves"], RESULTS / "transfer_assistive_training_curves.png"
         )
         study["budget"] = {"steps_per_run": steps, "seeds": args.seeds}
-        study["runs_task_options"] = PUSH_STUDY_RUNS
+        study["runs_settings"] = PUSH_STUDY_RUNS
         study["this_call_s"] = time.perf_counter() - start  # with any training it did
         print(f"push study -> {write('transfer_assistive_push_study.json', study)}")
         return
@@ -387,12 +387,21 @@ CURVE_STEPS = 100_000
 #: Seeds of each run the push study adds: on boundary pushes most episodes fall, and each
 #: new episode walks its 1-7 s to the push, so such a run takes about twice as long.
 PUSH_STUDY_SEEDS = 2
-#: The runs the push study adds (DR, the first PUSH_STUDY_SEEDS seeds): trained on the
-#: boundary band, and so with three times the device's torque (chapter 4's device-effect
-#: study: 30 N m hardly moves the person's servoed hips, 90 N m overcomes them).
-PUSH_STUDY_RUNS = {
-    "dr boundary-trained": {"push_min": 400.0, "push_max": 1200.0},
-    "dr boundary-trained 90Nm": {"push_min": 400.0, "push_max": 1200.0, "torque_limit": 90.0},
+#: The runs the push study adds (DR, the first PUSH_STUDY_SEEDS seeds), by their settings:
+#: trained on the boundary band, and so with three times the device's torque (chapter 4's
+#: device-effect study: 30 N m hardly moves the person's servoed hips, 90 N m overcomes
+#: them); with a privileged critic (it sees the person's full state, the push and every
+#: parameter, so that the push no longer fills PPO's advantages with noise), on the
+#: training pushes and on the boundary band at 90 N m.
+BOUNDARY = {"push_min": 400.0, "push_max": 1200.0}
+PUSH_STUDY_RUNS: dict[str, dict] = {
+    "dr boundary-trained": {"task_options": BOUNDARY},
+    "dr boundary-trained 90Nm": {"task_options": {**BOUNDARY, "torque_limit": 90.0}},
+    "dr privileged-critic": {"critic": "privileged"},
+    "dr privileged-critic boundary-trained 90Nm": {
+        "critic": "privileged",
+        "task_options": {**BOUNDARY, "torque_limit": 90.0},
+    },
 }
 
 

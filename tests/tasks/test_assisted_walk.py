@@ -288,3 +288,23 @@ def test_switch_delay_turns_the_device_on_that_long_after_the_push(human):
     assert env.switched[0][0] == pytest.approx(0.6, abs=env.dt)
     with pytest.raises(FallsafeError, match="switch_delay"):
         _env(human, switch="push", switch_delay=-0.1)
+
+
+def test_the_critic_state_holds_the_walk_the_push_and_the_person_the_sensors_miss(human):
+    env = _env(human, switch="push")
+    size = env.human_observation_space.shape[0] + 3 + len(env.space.names)
+    assert env.critic_observation_space.shape == (size,)
+    push = Push("pelvis", np.pi / 2, 400.0, 0.05, 0.5)  # to the person's left
+    env.reset(seed=0, options={"pushes": [push], "params": {"mass": 80.0}})
+    walk = slice(0, env.human_observation_space.shape[0])
+    before = env.critic_state()
+    assert before.shape == (size,) and np.all(before[walk.stop : walk.stop + 3] == 0.0)
+    np.testing.assert_allclose(before[walk], HumanWalk.observe(env), rtol=1e-6, atol=1e-7)
+    person = env.space.normalise(env.space.complete(env.params))
+    np.testing.assert_allclose(before[-len(env.space.names) :], person, rtol=1e-6)
+    while env.data.time < 0.7:
+        env.step(np.zeros(2))
+    after = env.critic_state()[walk.stop : walk.stop + 3]
+    # the force in the heading frame (the person walks along +x: it points left), over 1 kN
+    assert after[0] == pytest.approx(0.0, abs=0.05) and after[1] == pytest.approx(0.4, abs=0.05)
+    assert after[2] == pytest.approx((env.data.time - 0.5) / 2.0)

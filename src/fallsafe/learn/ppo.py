@@ -69,14 +69,28 @@ class PPOSettings(BaseModel):
         return cls(**{k: v for k, v in values.items() if v is not None})
 
 
-def new_ppo(env: Any, settings: PPOSettings, seed: int, tensorboard_log: str | None = None) -> PPO:
+def new_ppo(
+    env: Any,
+    settings: PPOSettings,
+    seed: int,
+    tensorboard_log: str | None = None,
+    actor_inputs: int | None = None,
+) -> PPO:
     """A fresh PPO model on `env` (a VecEnv): an MLP with tanh units, separate policy and
-    value networks of `settings.net`, on the CPU."""
+    value networks of `settings.net`, on the CPU. With `actor_inputs` the policy sees only
+    that many first entries of each observation and the critic all of them
+    (`fallsafe.learn.critic_state.PrivilegedCriticPolicy`)."""
     import torch
     from stable_baselines3 import PPO
 
+    policy: Any = "MlpPolicy"
+    extra: dict[str, Any] = {}
+    if actor_inputs is not None:
+        from fallsafe.learn.critic_state import PrivilegedCriticPolicy
+
+        policy, extra = PrivilegedCriticPolicy, {"actor_inputs": actor_inputs}
     return PPO(
-        "MlpPolicy",
+        policy,
         env,
         learning_rate=settings.learning_rate,
         n_steps=settings.n_steps,
@@ -89,6 +103,7 @@ def new_ppo(env: Any, settings: PPOSettings, seed: int, tensorboard_log: str | N
             "net_arch": list(settings.net),
             "log_std_init": settings.init_log_std,
             "activation_fn": torch.nn.Tanh,
+            **extra,
         },
         tensorboard_log=tensorboard_log,
         seed=seed,

@@ -80,6 +80,7 @@ OBSERVATION_SCALE = {
 REWARD_WEIGHTS = {"pelvis_velocity": 2.0, "pelvis_angular_velocity": 1.2, "torque": 0.001}
 STEADY_SECONDS = 1.0
 CLOCK_SECONDS = 2.0  # switch_clock: the span of the device's clock input
+CRITIC_PUSH_SCALE = 1000.0  # N: a push's force in the critic state, of order one
 IDLE_WALKS = 20  # skip_idle: walks tried at reset before giving up on the device switching on
 SHIPPED_DESIGN = ("both", "2d")
 SHIPPED_PREDICTOR = "assist/both-2d"
@@ -230,6 +231,8 @@ class AssistedWalk(HumanWalk):
         self.action_space = gym.spaces.Box(-1.0, 1.0, (size,), dtype=np.float32)
         self.device_on = False
         self.last_torque = np.zeros(hips)
+        size = self.human_observation_space.shape[0] + 3 + len(self.space.names)
+        self.critic_observation_space = gym.spaces.Box(-np.inf, np.inf, (size,))
 
     # --- parameters ---------------------------------------------------------------------
     def set_params(self, values: Mapping[str, float]) -> None:
@@ -396,6 +399,24 @@ class AssistedWalk(HumanWalk):
             - w["torque"] * float(np.abs(self.last_torque).sum())
         )
         return float(max(0.0, reward))
+
+    def critic_state(self) -> np.ndarray:
+        """What a critic may read in training beyond the device's sensors (never the
+        policy: `fallsafe.learn.critic_state`): the person's walking state now, undelayed
+        (HumanWalk's observation: joint angles and velocities, COM velocity, gait phase,
+        pelvis tilt and height, ...); the latest push begun, its force in the heading frame
+        over `CRITIC_PUSH_SCALE` and its seconds since onset over `CLOCK_SECONDS` (capped
+        at 1; zeros before any push); every parameter of the person, normalised."""
+        walk = HumanWalk.observe(self)  # first: it updates the heading frame
+        t = float(self.data.time)
+        begun = [p for p in getattr(self, "pushes", []) if p.onset <= t + 1e-9]
+        push = np.zeros(3)
+        if begun:
+            latest = max(begun, key=lambda p: p.onset)
+            push[:2] = (self._heading_now @ latest.force)[:2] / CRITIC_PUSH_SCALE
+            push[2] = min(1.0, (t - latest.onset) / CLOCK_SECONDS)
+        person = self.space.normalise(self.space.complete(self.params))
+        return np.concatenate([walk, push, person]).astype(np.float32)
 
     def _info(self) -> dict[str, Any]:
         return {**super()._info(), "device_on": self.device_on}

@@ -179,3 +179,32 @@ def test_task_options_reach_the_training_and_error_environments(tmp_path):
 def test_a_task_option_the_task_does_not_take_is_refused(tmp_path):
     with pytest.raises(FallsafeError, match="task_options.*push_sideways"):
         TransferTraining(_config(task_options={"push_sideways": 1.0}), tmp_path, **QUIET)
+
+
+def test_a_privileged_critic_on_a_task_without_a_critic_state_is_refused(tmp_path):
+    with pytest.raises(FallsafeError, match="offers no critic state"):
+        TransferTraining(_config(critic="privileged"), tmp_path, **QUIET)
+
+
+@pytest.mark.slow
+def test_a_privileged_critic_trains_beside_a_policy_that_acts_on_the_device_state(tmp_path):
+    from fallsafe.methods.transfer.policy import TransferPolicy
+
+    config = TransferConfig(
+        task="assistive", method="eap", critic="privileged", total_steps=8000, n_envs=2,
+        n_steps=256, rounds=1, error_samples=20, test_envs=1, n_train_envs=2,
+        n_validation_envs=1,
+    )  # fmt: skip
+    run = TransferTraining(config, tmp_path, **QUIET)
+    venv = run.venv_for("round")
+    # the policy's 17 + 4 + 6, then the critic's 75
+    assert venv.observation_space.shape == (17 + 4 + 6 + 75,)
+    manifest = run.run()
+    assert len(manifest["metrics"]["test_returns"]) == 1
+    curve = json.loads((tmp_path / "curve.json").read_text())
+    # every iteration's but each chunk's first (a chunk's learn() starts a new logger)
+    explained = [row["explained_variance"] for row in curve if "explained_variance" in row]
+    assert len(explained) >= len(curve) - 2 and np.all(np.isfinite(explained))
+    policy, _ = TransferPolicy.load(tmp_path)
+    assert policy.observation_shape == (17 + 4,) and policy.critic_dim == 75
+    assert policy.act(np.zeros(21)).shape == (4,)

@@ -149,6 +149,12 @@ class TransferConfig(BaseModel):
         description="keyword arguments of the task in training and testing "
         "(assistive: push_min, push_max, ...)",
     )
+    critic: Literal["policy", "privileged"] = Field(
+        "policy",
+        description="what PPO's critic sees: the policy's observation, or also the task's "
+        "critic state (assistive: the person's full walking state, the push, every "
+        "parameter); the policy acts on its observation either way",
+    )
     # ablations
     observable: list[str] | None = Field(
         None, description="parameters given as mu (the rest hidden) [the task's split]"

@@ -20,11 +20,11 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.spaces import Box
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 
 from fallsafe.errors import FallsafeError
+from fallsafe.learn.critic_state import CriticStateInInfo, extended_box
 from fallsafe.params import ParameterSpace
 
 
@@ -113,13 +113,17 @@ def make_vec_env(
     n_envs: int,
     seed: int,
     options: Mapping[str, Any] | None = None,
+    critic_state: bool = False,
 ) -> VecEnv:
     """n_envs copies of `task` observing the parameters `observed`, each episode's values
-    from `choices`; `options` go to the task."""
+    from `choices`; `options` go to the task. With `critic_state` each info carries the
+    task's critic state (`fallsafe.learn.critic_state`)."""
 
     def make(i: int) -> Callable[[], gym.Env]:
         def thunk() -> gym.Env:
             env = gym.make(task, observed=list(observed), **(options or {}))
+            if critic_state:
+                env = CriticStateInInfo(env)
             # Monitor: episode returns reach PPO's ep_info_buffer (the learning curve).
             return Monitor(ParameterSchedule(env, choices, seed * 1000 + i))
 
@@ -130,17 +134,11 @@ def make_vec_env(
     return venv
 
 
-def _extended(space: Box, extra: int) -> Box:
-    low = np.concatenate([space.low, np.full(extra, -np.inf)]).astype(np.float32)
-    high = np.concatenate([space.high, np.full(extra, np.inf)]).astype(np.float32)
-    return Box(low, high, dtype=np.float32)
-
-
 class _AppendError(VecEnvWrapper):
     """Appends an error vector to every observation (terminal ones included)."""
 
     def __init__(self, venv: VecEnv, error_dim: int) -> None:
-        super().__init__(venv, observation_space=_extended(venv.observation_space, error_dim))
+        super().__init__(venv, observation_space=extended_box(venv.observation_space, error_dim))
         self.error_dim = error_dim
 
     def errors(self, obs: np.ndarray) -> np.ndarray:

@@ -15,20 +15,28 @@ class TransferPolicy:
     """`act(obs)` for one of a task's observations or a batch of them, as the method
     observes them.
 
-    For EAP: e = E(s, pi(s, mu, 0), mu), then pi(s, mu, e), deterministic."""
+    For EAP: e = E(s, pi(s, mu, 0), mu), then pi(s, mu, e), deterministic. A model
+    trained with a privileged critic takes observations with the critic state appended,
+    which its actor does not read: zeros stand in for it."""
 
     def __init__(self, model, error_fn: ErrorFunction | None, state_dim: int) -> None:
         self.model, self.error_fn, self.state_dim = model, error_fn, state_dim
+        size = model.observation_space.shape[0]
+        self.critic_dim = size - getattr(model.policy, "actor_inputs", size)
 
     @property
     def observation_shape(self) -> tuple[int, ...]:
         """The observations `act` takes: the task's, with mu appended (EAP's error is its
         own to add)."""
-        size = self.model.observation_space.shape[0]
+        size = self.model.observation_space.shape[0] - self.critic_dim
         return (size - (self.error_fn.error_dim if self.error_fn is not None else 0),)
 
     def mean_action(self, obs: np.ndarray) -> np.ndarray:
-        return self.model.policy.predict(obs.astype(np.float32), deterministic=True)[0]
+        """The policy's deterministic action for a batch of what its actor reads."""
+        obs = obs.astype(np.float32)
+        if self.critic_dim:
+            obs = np.concatenate([obs, np.zeros((len(obs), self.critic_dim), np.float32)], 1)
+        return self.model.policy.predict(obs, deterministic=True)[0]
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs)

@@ -29,9 +29,8 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 
 from fallsafe.errors import FallsafeError
-from fallsafe.learn.artifacts import (
-    save_model,
-)
+from fallsafe.learn.artifacts import save_model
+from fallsafe.learn.critic_state import CriticStateVecEnv, critic_state_size
 from fallsafe.learn.ppo import PPOSettings, new_ppo
 from fallsafe.learn.run import TrainingRun
 from fallsafe.methods.transfer.config import MAX_RETURN, TransferConfig
@@ -67,7 +66,8 @@ def _make_task(config: TransferConfig) -> gym.Env:
 
 
 class _Curve(BaseCallback):
-    """A learning-curve row per PPO iteration: steps counted so far and the mean return."""
+    """A learning-curve row per PPO iteration: steps counted so far, the mean return, and
+    how much of the returns' variance the critic explained in the last update."""
 
     def __init__(self, run: TransferTraining) -> None:
         super().__init__()
@@ -79,10 +79,16 @@ class _Curve(BaseCallback):
     def _on_rollout_end(self) -> None:
         episodes = [e["r"] for e in self.model.ep_info_buffer]
         if episodes:
-            self.run.curve.append({
+            row = {
                 "steps": int(self.model.num_timesteps) + self.run.error_steps,
                 "mean_return": float(np.mean(episodes)),
-            })  # fmt: skip
+            }
+            # the previous update's, still in the logger (written out after the rollouts;
+            # none at a chunk's first iteration: learn() starts a new logger)
+            explained = self.model.logger.name_to_value.get("train/explained_variance")
+            if explained is not None:
+                row["explained_variance"] = float(explained)
+            self.run.curve.append(row)
 
 
 class TransferTraining(TrainingRun):
@@ -100,6 +106,8 @@ class TransferTraining(TrainingRun):
         self.mu = observed_names("eap", self.space, config.observable)
         self.observed = observed_names(config.method, self.space, config.observable)
         self.mu_dim = len(self.mu)
+        privileged = config.critic == "privileged"
+        self.critic_dim = critic_state_size(probe) if privileged else 0
         # a task may refuse drawn values that cannot take part (a person nobody can walk)
         admits = getattr(probe.unwrapped, "admits", None)
         self.environments = EnvironmentSet.draw(
@@ -145,24 +153,38 @@ class TransferTraining(TrainingRun):
         return [("pretrain", pretrain)] + [("round", per_round)] * c.rounds
 
     def venv_for(self, kind: str):
+        """The chunk's environments; with a privileged critic, the critic state appended
+        to what the policy observes."""
         c = self.config
+        critic = bool(self.critic_dim)
         if kind == "learn":
-            return make_vec_env(
+            venv = make_vec_env(
                 c.task_id, self.observed, self.environments.train, c.n_envs, c.seed,
-                c.task_options,
+                c.task_options, critic,
             )  # fmt: skip
-        choices = [self.environments.reference] if kind == "pretrain" else self.environments.train
-        recorder = StateRecorder(
-            make_vec_env(c.task_id, self.mu, choices, c.n_envs, c.seed + 1, c.task_options)
-        )
-        self.recorder = recorder
-        if kind == "pretrain":
-            return ZeroErrorVecEnv(recorder, self.error_fn.error_dim)
-        return ErrorAwareVecEnv(recorder, self.error_fn, self.mean_action, self.state_dim)
+        else:
+            train = self.environments.train
+            choices = [self.environments.reference] if kind == "pretrain" else train
+            self.recorder = StateRecorder(
+                make_vec_env(
+                    c.task_id, self.mu, choices, c.n_envs, c.seed + 1, c.task_options, critic
+                )
+            )
+            if kind == "pretrain":
+                venv = ZeroErrorVecEnv(self.recorder, self.error_fn.error_dim)
+            else:
+                venv = ErrorAwareVecEnv(
+                    self.recorder, self.error_fn, self.mean_action, self.state_dim
+                )
+        return CriticStateVecEnv(venv, self.critic_dim) if critic else venv
 
     def new_model(self, venv) -> PPO:
         c = self.config
-        return new_ppo(venv, PPOSettings.of(c), c.seed, self.tensorboard_log)
+        actor_inputs = venv.observation_space.shape[0] - self.critic_dim
+        return new_ppo(
+            venv, PPOSettings.of(c), c.seed, self.tensorboard_log,
+            actor_inputs if self.critic_dim else None,
+        )  # fmt: skip
 
     def controller(self) -> TransferPolicy:
         eap = self.config.method == "eap"
