@@ -66,9 +66,10 @@ def _relative(value: Any) -> Any:
     return value
 
 
-def write(name: str, result: dict[str, Any]) -> Path:
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    path = RESULTS / name
+def write(name: str, result: dict[str, Any], folder: Path = RESULTS) -> Path:
+    """`result` with the machine's facts as `folder`/`name` (JSON), replaced whole."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(_relative({"machine": machine(), **result}), indent=2))
     tmp.replace(path)

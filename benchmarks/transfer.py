@@ -193,6 +193,11 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2, help="trainings at a time")
     parser.add_argument("--root", type=Path, default=Path("runs/transfer-bench"))
     parser.add_argument(
+        "--results", type=Path, default=RESULTS,
+        help="where the JSONs and plots go (default benchmarks/results: give another for a "
+        "trial run, which would replace the committed results)",
+    )  # fmt: skip
+    parser.add_argument(
         "--sensitivity", action="store_true", help="sweep each parameter for every seed's policies"
     )
     parser.add_argument(
@@ -294,18 +299,19 @@ def main() -> None:
         study["training_curves"] = training_curves(folders, min(steps, CURVE_STEPS))
         study["training_curves_steps"] = min(steps, CURVE_STEPS)
         _plot_training_curves(
-            study["training_curves"], RESULTS / "transfer_assistive_training_curves.png"
+            study["training_curves"], args.results / "transfer_assistive_training_curves.png"
         )
         study["budget"] = {"steps_per_run": steps, "seeds": args.seeds}
         study["runs_settings"] = PUSH_STUDY_RUNS
         study["this_call_s"] = time.perf_counter() - start  # with any training it did
-        print(f"push study -> {write('transfer_assistive_push_study.json', study)}")
+        print(f"push study -> {write('transfer_assistive_push_study.json', study, args.results)}")
         return
     if args.error_study is not None:
         study = error_study_table(folders["eap"], args.error_study)
         study["budget"] = {"steps_per_run": steps, "seeds": args.seeds, "states": args.error_study}
         study["this_call_s"] = time.perf_counter() - start  # with any training it did
-        print(f"error study -> {write(f'transfer_{args.task}_error_study.json', study)}")
+        path = write(f"transfer_{args.task}_error_study.json", study, args.results)
+        print(f"error study -> {path}")
         return
     runs: dict[str, list[dict]] = {}
     for (label, own), m in zip(labelled, manifests, strict=True):
@@ -362,14 +368,15 @@ def main() -> None:
         result["targets"] = {"region_eap_over_dr": 1.3, "region_eap_over_up": 1.0}
     if args.sensitivity:
         result["sensitivity"] = _sensitivity(args.task, folders)
-        _plot_sensitivity(result["sensitivity"], RESULTS / f"transfer_{args.task}_sensitivity.png")
-    path = write(f"transfer_{args.task}.json", result)
+        plot = args.results / f"transfer_{args.task}_sensitivity.png"
+        _plot_sensitivity(result["sensitivity"], plot)
+    path = write(f"transfer_{args.task}.json", result, args.results)
     if args.real is not None:
         real = real_robot(args.task, folders, args.real, told_in_range=args.told_in_range)
         real["budget"] = result["budget"]
         name = f"transfer_{args.task}_real{'_told-in-range' if args.told_in_range else ''}.json"
-        print(f"real robot -> {write(name, real)}")
-    _plot(runs, RESULTS / f"transfer_{args.task}.png", args.task)
+        print(f"real robot -> {write(name, real, args.results)}")
+    _plot(runs, args.results / f"transfer_{args.task}.png", args.task)
     for key, row in table.items():
         print(f"{key:14s} normalised return {row['normalised_return_mean']:.3f} "
               f"+/- {row['normalised_return_std']:.3f}")  # fmt: skip

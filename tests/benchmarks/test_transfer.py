@@ -76,3 +76,20 @@ def test_bad_arguments_are_refused_by_name_before_anything_runs(
         transfer.main()
     assert message in capsys.readouterr().err
     assert not any(tmp_path.iterdir())  # nothing trained or written
+
+
+@pytest.mark.slow
+def test_a_trial_run_writes_its_results_where_it_is_told_not_over_the_committed_ones(
+    transfer, monkeypatch, tmp_path
+):
+    committed = {p: p.stat().st_mtime_ns for p in (BENCHMARKS / "results").glob("transfer_*")}
+    settings = ["--set", "error_samples=20", "--set", "rounds=1", "--set", "test_envs=2"]
+    monkeypatch.setattr(sys, "argv", [
+        "transfer.py", "--task", "cartpole", "--seeds", "1", "--steps", "12288", "--jobs", "1",
+        "--root", str(tmp_path / "runs"), "--results", str(tmp_path / "results"), *settings,
+    ])  # fmt: skip
+    transfer.main()
+    written = sorted(p.name for p in (tmp_path / "results").iterdir())
+    assert written == ["transfer_cartpole.json", "transfer_cartpole.png"]
+    now = {p: p.stat().st_mtime_ns for p in (BENCHMARKS / "results").glob("transfer_*")}
+    assert now == committed

@@ -142,6 +142,10 @@ def test_killed_eap_run_resumes_from_its_checkpoint(tmp_path, monkeypatch):
 def test_budget_too_small_for_eap_is_refused(tmp_path):
     with pytest.raises(FallsafeError, match="raise total_steps"):
         TransferTraining(_config(method="eap", total_steps=5000), tmp_path, **QUIET).run()
+    # no pre-training iteration: no states for the first error-function fit to start from
+    small = _config(method="eap", total_steps=2000, error_samples=20, rounds=1)
+    with pytest.raises(FallsafeError, match="0 PPO steps of EAP pre-training"):
+        TransferTraining(small, tmp_path / "small", **QUIET).run()
 
 
 @pytest.mark.slow

@@ -142,13 +142,20 @@ class TransferTraining(TrainingRun):
         if c.method != "eap":
             return [("learn", whole(c.total_steps / c.rounds))] * c.rounds
         pretrain = whole(c.total_steps * c.pretrain_fraction)
+        if pretrain < batch:  # the first error-function fit needs the states it records
+            raise FallsafeError(
+                f"total_steps {c.total_steps} x pretrain_fraction {c.pretrain_fraction} "
+                f"leaves {pretrain} PPO steps of EAP pre-training; expected at least one PPO "
+                f"iteration ({batch}), whose states the first error-function fit starts from: "
+                "raise total_steps or pretrain_fraction"
+            )
         fit_cost = c.error_samples * 2 * c.horizon
         per_round = whole((c.total_steps - pretrain - c.rounds * fit_cost) / c.rounds)
-        if per_round < c.n_envs * c.n_steps:
+        if per_round < batch:
             raise FallsafeError(
                 f"total_steps {c.total_steps} leaves {per_round} PPO steps per EAP round "
                 f"after pre-training and {c.error_samples} error samples per round; expected "
-                f"at least one PPO iteration ({c.n_envs * c.n_steps}): raise total_steps"
+                f"at least one PPO iteration ({batch}): raise total_steps"
             )
         return [("pretrain", pretrain)] + [("round", per_round)] * c.rounds
 
