@@ -398,15 +398,19 @@ PUSH_STUDY_SEEDS = 2
 #: trained on the boundary band, and so with three times the device's torque (chapter 4's
 #: device-effect study: 30 N m hardly moves the person's servoed hips, 90 N m overcomes
 #: them); with a privileged critic (it sees the person's full state, the push and every
-#: parameter, so that the push no longer fills PPO's advantages with noise), on the
-#: training pushes and on the boundary band at 90 N m.
+#: parameter) and with rewards scaled to returns of order one (unscaled, the critic needs
+#: some 40 PPO iterations to reach the returns' scale before it explains any of them), each
+#: alone and together, and together on the boundary band at 90 N m.
 BOUNDARY = {"push_min": 400.0, "push_max": 1200.0}
+PRIVILEGED_SCALED = {"critic": "privileged", "normalise_reward": True}
 PUSH_STUDY_RUNS: dict[str, dict] = {
     "dr boundary-trained": {"task_options": BOUNDARY},
     "dr boundary-trained 90Nm": {"task_options": {**BOUNDARY, "torque_limit": 90.0}},
     "dr privileged-critic": {"critic": "privileged"},
-    "dr privileged-critic boundary-trained 90Nm": {
-        "critic": "privileged",
+    "dr scaled-rewards": {"normalise_reward": True},
+    "dr privileged-critic scaled-rewards": PRIVILEGED_SCALED,
+    "dr privileged-critic scaled-rewards boundary-trained 90Nm": {
+        **PRIVILEGED_SCALED,
         "task_options": {**BOUNDARY, "torque_limit": 90.0},
     },
 }

@@ -212,3 +212,39 @@ def test_a_privileged_critic_trains_beside_a_policy_that_acts_on_the_device_stat
     policy, _ = TransferPolicy.load(tmp_path)
     assert policy.observation_shape == (17 + 4,) and policy.critic_dim == 75
     assert policy.act(np.zeros(21)).shape == (4,)
+
+
+def test_scaled_rewards_resume_with_the_killed_runs_return_statistics(tmp_path, monkeypatch):
+    from stable_baselines3 import PPO
+
+    from fallsafe.learn.reward_scale import return_statistics
+
+    config = _config(method="dr", total_steps=2048, normalise_reward=True)  # 2 chunks of 1024
+    original = TransferTraining.save_chunk
+    saved = {}
+
+    def save_then_die(self):
+        original(self)
+        saved.update(self._return_stats())
+        raise KeyboardInterrupt  # killed after the first chunk
+
+    monkeypatch.setattr(TransferTraining, "save_chunk", save_then_die)
+    with pytest.raises(KeyboardInterrupt):
+        TransferTraining(config, tmp_path, **QUIET).run()
+    assert saved["count"] > 1000 and saved["var"] > 0  # a return's spread, 1024 steps in
+    monkeypatch.setattr(TransferTraining, "save_chunk", original)
+    resumed = TransferTraining(config, tmp_path, resume=True, **QUIET)
+    at_start = []
+
+    def learn(model, *args, **kwargs):  # the second chunk starts from the saved statistics
+        at_start.append(return_statistics(model.get_env()))
+        return model
+
+    monkeypatch.setattr(PPO, "learn", learn)
+    resumed.run()
+    assert at_start == [saved]
+    # the rewards PPO sees are the task's over the return's spread
+    venv = resumed.scaler
+    assert venv.normalize_reward(np.array([3.0])) == pytest.approx(
+        3.0 / np.sqrt(saved["var"] + venv.epsilon), rel=1e-6
+    )

@@ -10,12 +10,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from fallsafe.errors import FallsafeError
 from fallsafe.files import write_json
+from fallsafe.learn.reward_scale import restore_return_statistics
 from fallsafe.tasks.relay import Gaussian
 
 FOLDER = "node_in_training"
@@ -58,16 +58,9 @@ class NodeInTraining:
     def policy(self, out: Path, env: VecNormalize) -> PPO:
         """The saved policy on `env`, whose return normaliser goes back to where it was."""
         model = PPO.load(out / FOLDER / "model.zip", env=env, device="cpu")
-        env.ret_rms.mean = np.float64(self.return_rms["mean"])
-        env.ret_rms.var = np.float64(self.return_rms["var"])
-        env.ret_rms.count = self.return_rms["count"]
+        restore_return_statistics(env, self.return_rms)
         return model
 
     @staticmethod
     def clear(out: Path) -> None:
         shutil.rmtree(out / FOLDER, ignore_errors=True)
-
-
-def return_statistics(env: VecNormalize) -> dict[str, Any]:
-    rms = env.ret_rms
-    return {"mean": float(rms.mean), "var": float(rms.var), "count": float(rms.count)}

@@ -9,12 +9,12 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 from stable_baselines3 import PPO
-from stable_baselines3.common.vec_env import VecNormalize
 
 from fallsafe.errors import FallsafeError
 from fallsafe.learn.ppo import PPOSettings, new_ppo
+from fallsafe.learn.reward_scale import return_statistics, scaled_rewards
 from fallsafe.learn.vec_env import BatchedVecEnv
-from fallsafe.methods.relay.checkpoint import NodeInTraining, return_statistics
+from fallsafe.methods.relay.checkpoint import NodeInTraining
 from fallsafe.methods.relay.graph import RelayNode, run_episodes
 from fallsafe.methods.relay.objective import RelayObjective
 from fallsafe.methods.relay.threshold import (
@@ -57,7 +57,7 @@ class NodeTraining:
         # values of order one, whatever the task's reward or the alpha V_parent bonus
         # (30 times a raw value is thousands, which SB3's clipped value updates learn far
         # too slowly). Each node's value, threshold and handover test share that scale.
-        return VecNormalize(envs, norm_obs=False, norm_reward=True, gamma=c.gamma)
+        return scaled_rewards(envs, c.gamma)
 
     def relay_objective(self, env: gym.Env, parent: int, relay: bool) -> RelayObjective:
         """`env` ending, rewarded, in node `parent`'s good zone (module objective)."""

@@ -155,6 +155,12 @@ class TransferConfig(BaseModel):
         "critic state (assistive: the person's full walking state, the push, every "
         "parameter); the policy acts on its observation either way",
     )
+    normalise_reward: bool = Field(
+        False,
+        description="divide the rewards PPO learns from by the running std of the "
+        "discounted return, so that the critic learns values of order one (the returns' "
+        "test figures stay unscaled)",
+    )
     # ablations
     observable: list[str] | None = Field(
         None, description="parameters given as mu (the rest hidden) [the task's split]"

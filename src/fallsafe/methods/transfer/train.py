@@ -32,6 +32,11 @@ from fallsafe.errors import FallsafeError
 from fallsafe.learn.artifacts import save_model
 from fallsafe.learn.critic_state import CriticStateVecEnv, critic_state_size
 from fallsafe.learn.ppo import PPOSettings, new_ppo
+from fallsafe.learn.reward_scale import (
+    restore_return_statistics,
+    return_statistics,
+    scaled_rewards,
+)
 from fallsafe.learn.run import TrainingRun
 from fallsafe.methods.transfer.config import MAX_RETURN, TransferConfig
 from fallsafe.methods.transfer.envs import (
@@ -129,6 +134,7 @@ class TransferTraining(TrainingRun):
         self.error_steps = 0  # simulation steps spent on error-function data
         self.error_fits: list[dict[str, float]] = []
         self.chunk = 0
+        self.return_stats: dict[str, float] | None = None  # normalise_reward: the last venv's
 
     # -- environments and model -------------------------------------------------------
     def chunks(self) -> list[tuple[str, int]]:
@@ -161,7 +167,8 @@ class TransferTraining(TrainingRun):
 
     def venv_for(self, kind: str):
         """The chunk's environments; with a privileged critic, the critic state appended
-        to what the policy observes."""
+        to what the policy observes; with normalise_reward, rewards scaled by the return's
+        running spread (carried over from the previous chunk's environments)."""
         c = self.config
         critic = bool(self.critic_dim)
         if kind == "learn":
@@ -183,7 +190,14 @@ class TransferTraining(TrainingRun):
                 venv = ErrorAwareVecEnv(
                     self.recorder, self.error_fn, self.mean_action, self.state_dim
                 )
-        return CriticStateVecEnv(venv, self.critic_dim) if critic else venv
+        if critic:
+            venv = CriticStateVecEnv(venv, self.critic_dim)
+        if c.normalise_reward:
+            venv = scaled_rewards(venv, PPOSettings.of(c).gamma)
+            if self.return_stats is not None:
+                restore_return_statistics(venv, self.return_stats)
+        self.scaler = venv if c.normalise_reward else None
+        return venv
 
     def new_model(self, venv) -> PPO:
         c = self.config
@@ -230,6 +244,7 @@ class TransferTraining(TrainingRun):
             "chunk": self.chunk,
             "error_steps": self.error_steps,
             "error_fits": self.error_fits,
+            "return_stats": self._return_stats(),
         }
         self.save(self.model, extra, {"error_function.pt": self.error_fn.save})
 
@@ -245,6 +260,8 @@ class TransferTraining(TrainingRun):
         if self.resume:
             self.model, state = self.load(PPO, venv)
             self.error_steps, self.error_fits = state["error_steps"], state["error_fits"]
+            if self.scaler is not None:
+                restore_return_statistics(self.scaler, state["return_stats"])
             if c.method == "eap":
                 saved = ErrorFunction.load(self.checkpoint / "error_function.pt")
                 self.error_fn.load_state_dict(saved.state_dict())
@@ -258,6 +275,7 @@ class TransferTraining(TrainingRun):
             next_kind, steps = chunks[self.chunk]
             if next_kind != kind:  # pre-training done: the error-aware environments now
                 recorded = self.recorder.states
+                self.return_stats = self._return_stats()
                 self.model.set_env(self.venv_for(next_kind))
                 self.recorder.states = recorded
                 kind = next_kind
@@ -271,6 +289,9 @@ class TransferTraining(TrainingRun):
                 f"+ {self.error_steps} error steps"
             )
         return self.finish()
+
+    def _return_stats(self) -> dict[str, float] | None:
+        return return_statistics(self.scaler) if self.scaler is not None else None
 
     def _record_states(self, venv) -> None:
         """A resumed EAP run has no recorded states: roll the policy long enough to record
