@@ -14,10 +14,16 @@ import torch
 from pydantic import BaseModel
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecNormalize
 
 from fallsafe.errors import FallsafeError
 from fallsafe.learn.artifacts import save_model
 from fallsafe.learn.ppo import PPOSettings, new_ppo
+from fallsafe.learn.reward_scale import (
+    restore_return_statistics,
+    return_statistics,
+    scaled_rewards,
+)
 from fallsafe.learn.run import TrainingRun
 from fallsafe.learn.vec_env import BatchedVecEnv
 
@@ -34,6 +40,8 @@ class _Episodes(BaseCallback):
 
     def _on_step(self) -> bool:
         rewards, dones, infos = self.locals["rewards"], self.locals["dones"], self.locals["infos"]
+        if self.run.scaler is not None:  # the task's own rewards, not the scaled ones PPO sees
+            rewards = self.run.scaler.get_original_reward()
         if self._returns is None:
             self._returns, self._lengths = np.zeros(len(rewards)), np.zeros(len(rewards), int)
         self._returns += rewards
@@ -54,7 +62,9 @@ class PPORun(TrainingRun):
     manifest.json into `out`; a checkpoint every `config.checkpoint_every` iterations.
 
     The config must have total_steps, n_envs, n_steps, minibatch, epochs, learning_rate,
-    gamma, gae_lambda, net, init_log_std, threads, seed and checkpoint_every."""
+    gamma, gae_lambda, net, init_log_std, threads, seed and checkpoint_every; with a
+    `normalise_reward` set, PPO learns from rewards scaled by the return's running spread
+    (`fallsafe.learn.reward_scale`; the curve keeps the task's own returns)."""
 
     task = ""
 
@@ -69,6 +79,7 @@ class PPORun(TrainingRun):
         super().__init__(config, out, resume, log)
         self.tensorboard = tensorboard
         self.env: BatchedVecEnv | None = None
+        self.scaler: VecNormalize | None = None  # normalise_reward: the env PPO steps
 
     # --- what a method provides ---------------------------------------------------------
     def make_env(self, seed: int) -> BatchedVecEnv:
@@ -135,13 +146,25 @@ class PPORun(TrainingRun):
         self.after_iteration(model)
 
     def save_checkpoint(self, model) -> None:
-        self.save(model, {"num_timesteps": int(model.num_timesteps), **self.state_extra()})
+        state = {"num_timesteps": int(model.num_timesteps), **self.state_extra()}
+        if self.scaler is not None:
+            state["return_stats"] = return_statistics(self.scaler)
+        self.save(model, state)
+
+    def _learning_env(self) -> BatchedVecEnv | VecNormalize:
+        """What PPO steps: the env, or with normalise_reward the env with scaled rewards."""
+        if not getattr(self.config, "normalise_reward", False):
+            return self.env
+        self.scaler = scaled_rewards(self.env, self.config.gamma)
+        return self.scaler
 
     def _model(self) -> PPO:
         c = self.config
         if self.resume:
             self.env = self.make_env(c.seed + 7919)
-            model, state = self.load(PPO, self.env)
+            model, state = self.load(PPO, self._learning_env())
+            if self.scaler is not None:
+                restore_return_statistics(self.scaler, state["return_stats"])
             model.set_random_seed(c.seed + 7919 * len(self.resumed_at))
             self.restore(state)
             self.log(f"resuming at iteration {self.iteration}, {model.num_timesteps} steps")
@@ -149,7 +172,7 @@ class PPORun(TrainingRun):
         self.env = self.make_env(c.seed)
         self.on_new_model()
         model = new_ppo(
-            self.env,
+            self._learning_env(),
             PPOSettings.of(c),
             c.seed,
             self.tensorboard_log if self.tensorboard else None,

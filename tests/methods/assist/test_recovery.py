@@ -106,3 +106,26 @@ def test_a_bad_push_boundary_file_is_named(tmp_path):
         RecoveryTraining(_config(push_boundary=str(bad)), tmp_path / "b").task_kwargs()
     with pytest.raises(ValueError, match="push_scale"):
         RecoveryConfig(push_scale=(1.5, 1.0))
+
+
+def test_scaled_rewards_leave_the_curve_in_the_tasks_units_and_resume_with_their_scale(
+    tmp_path,
+):
+    quiet = {"log": lambda _: None, "tensorboard": False}
+    # one iteration of 2 x 400 steps: every copy ends an episode (at most 7 s after the push)
+    plain = RecoveryTraining(_config(total_steps=800, n_steps=400), tmp_path / "plain", **quiet)
+    plain.run()
+    scaled_config = _config(total_steps=800, n_steps=400, normalise_reward=True)
+    scaled = RecoveryTraining(scaled_config, tmp_path / "scaled", **quiet)
+    scaled.run()
+    # the first iteration acts before any update: the same episodes, counted in the task's
+    # rewards, whatever PPO then learns from
+    first = [json.loads((tmp_path / n / "curve.json").read_text())[0] for n in ("plain", "scaled")]
+    assert first[0]["mean_return"] == pytest.approx(first[1]["mean_return"])
+    stats = json.loads((tmp_path / "scaled" / "checkpoint" / "state.json").read_text())
+    assert stats["return_stats"]["count"] > 1 and stats["return_stats"]["var"] > 0
+    longer = _config(total_steps=1600, n_steps=400, normalise_reward=True)
+    resumed = RecoveryTraining(longer, tmp_path / "scaled", resume=True, **quiet)
+    model = resumed._model()
+    assert resumed.scaler is model.get_env()
+    assert resumed.scaler.ret_rms.count == stats["return_stats"]["count"]

@@ -205,6 +205,12 @@ class RecoveryConfig(BaseModel):
     init_log_std: float = ppo_field("init_log_std", -1.0)
     net: LayerWidths = ppo_field("net", [64, 64], "hidden layer widths (thesis 64 x 64)")
     use_sde: bool = ppo_field("use_sde", False)
+    normalise_reward: bool = Field(
+        False,
+        description="divide the rewards PPO learns from by the running std of the "
+        "discounted return, so that the critic learns values of order one (the curve "
+        "keeps the task's own returns)",
+    )
     threads: int | None = Field(1, ge=1, le=256, description="physics threads")
     seed: int = Field(0, ge=0, lt=2**31, description="seed")
     checkpoint_every: int = Field(10, ge=1, description="iterations between checkpoints")
