@@ -295,7 +295,7 @@ def main() -> None:
         people = manifests[0]["environments"]["testing"]
         controllers = {"idle": ["zero"], **folders}
         controllers.update({name: labelled_folders[name] for name in PUSH_STUDY_RUNS})
-        study = push_study(controllers, people, args.push_study)
+        study = push_study(controllers, people, args.push_study, sweep_root / "push-episodes")
         study["training_curves"] = training_curves(folders, min(steps, CURVE_STEPS))
         study["training_curves_steps"] = min(steps, CURVE_STEPS)
         _plot_training_curves(
@@ -493,15 +493,49 @@ def training_curves(folders: dict[str, list[str]], steps: int) -> dict:
     return out
 
 
-def push_study(controllers: dict[str, list[str]], testing: list[dict], episodes: int) -> dict:
+def cached_episodes(jobs: list[tuple], cache: Path) -> list[list[dict]]:
+    """`_push_episodes` of each job, each read from `cache` when it holds that job's
+    episodes with the same policy files, else run (two workers) and written there."""
+    from fallsafe.evaluate.executor import run_jobs
+    from fallsafe.files import write_json
+
+    def key(job: tuple) -> dict:
+        folder, observed, people, episodes, band = job
+        return {
+            "controller": folder, "policy_sha256": policy_fingerprint(folder),
+            "observed": list(observed), "people": people, "episodes": episodes,
+            "band": list(band),
+        }  # fmt: skip
+
+    keys = [key(job) for job in jobs]
+    paths = [
+        cache / f"{hashlib.sha256(json.dumps(k, sort_keys=True).encode()).hexdigest()[:16]}.json"
+        for k in keys
+    ]
+    found: list = [None] * len(jobs)
+    for i, (k, path) in enumerate(zip(keys, paths, strict=True)):
+        if path.exists() and (saved := json.loads(path.read_text())).get("key") == k:
+            found[i] = saved["episodes"]
+    todo = [i for i, f in enumerate(found) if f is None]
+    print(f"  {len(jobs) - len(todo)} of {len(jobs)} episode sets cached", flush=True)
+    for i, result in zip(todo, run_jobs(_push_episodes, [jobs[i] for i in todo], workers=2),
+                         strict=True):  # fmt: skip
+        write_json(paths[i], {"key": keys[i], "episodes": result})
+        found[i] = result
+    return found
+
+
+def push_study(
+    controllers: dict[str, list[str]], testing: list[dict], episodes: int, cache: Path
+) -> dict:
     """Falls and returns of each controller (name: folders, or ['zero'] for the idle
     device) on each of PUSH_BANDS, `episodes` 8 s episodes per person, one 50 ms pelvis
     push each (any direction, onset 1-7 s), deterministic actions: on the `testing`
     people, and on each run's own training people (the idle device on each seed's). The
     same pushes for every controller on the same people. Per controller and band: each
     run's fall fraction and mean return, their mean and spread, and the falls it prevents
-    and causes against the idle device on the same pushes."""
-    from fallsafe.evaluate.executor import run_jobs
+    and causes against the idle device on the same pushes. Each controller's episodes
+    are kept under `cache` (`cached_episodes`)."""
 
     runs = [(name, f) for name, folders in controllers.items() for f in folders if f != "zero"]
     manifests = {f: json.loads((Path(f) / "manifest.json").read_text()) for _, f in runs}
@@ -522,7 +556,7 @@ def push_study(controllers: dict[str, list[str]], testing: list[dict], episodes:
                 keys.append((band_name, where, name, m["config"]["seed"]))
     found: dict = {}
     for (band_name, where, name, seed), result in zip(
-        keys, run_jobs(_push_episodes, jobs, workers=2), strict=True
+        keys, cached_episodes(jobs, cache), strict=True
     ):
         found.setdefault((band_name, where), {}).setdefault(name, []).append((seed, result))
     out: dict = {}

@@ -93,3 +93,24 @@ def test_a_trial_run_writes_its_results_where_it_is_told_not_over_the_committed_
     assert written == ["transfer_cartpole.json", "transfer_cartpole.png"]
     now = {p: p.stat().st_mtime_ns for p in (BENCHMARKS / "results").glob("transfer_*")}
     assert now == committed
+
+
+def test_push_episodes_are_reused_only_for_the_same_job(transfer, tmp_path, monkeypatch):
+    import fallsafe.evaluate.executor as executor
+
+    person = {"mass": 70.0}
+    job = ("zero", [], [person], 1, (300.0, 400.0))
+    first = transfer.cached_episodes([job], tmp_path)
+    assert len(first[0]) == 1 and set(first[0][0]) == {"return", "fell"}
+    ran = []
+    real = executor.run_jobs
+
+    def counting(fn, jobs, workers=None):
+        ran.extend(jobs)
+        return real(fn, jobs, workers=workers)
+
+    monkeypatch.setattr(executor, "run_jobs", counting)
+    assert transfer.cached_episodes([job], tmp_path) == first and ran == []
+    other_band = ("zero", [], [person], 1, (900.0, 1000.0))
+    transfer.cached_episodes([job, other_band], tmp_path)
+    assert ran == [other_band]
