@@ -298,6 +298,13 @@ def main() -> None:
         study = push_study(controllers, people, args.push_study, sweep_root / "push-episodes")
         study["training_curves"] = training_curves(folders, min(steps, CURVE_STEPS))
         study["training_curves_steps"] = min(steps, CURVE_STEPS)
+        study["critic_explained_variance"] = critic_explained_variance(
+            {name: f for name, f in controllers.items() if name != "idle"}
+        )
+        study["critic_explained_variance_settings"] = {
+            "explains": CRITIC_EXPLAINS, "early_iterations": CRITIC_EARLY,
+            "late_iterations": CRITIC_LATE,
+        }  # fmt: skip
         _plot_training_curves(
             study["training_curves"], args.results / "transfer_assistive_training_curves.png"
         )
@@ -464,6 +471,45 @@ def _idle_curve(job: tuple) -> list[dict]:
         steps_so_far = (iteration + 1) * c.n_envs * c.n_steps
         curve.append({"steps": steps_so_far, "mean_return": float(np.mean(returns[-100:]))})
     return curve
+
+
+#: The critic table's figures: how soon the critic explains part of the returns, and how
+#: much it explains early in training and at its end (PPO iterations).
+CRITIC_EXPLAINS = 0.2
+CRITIC_EARLY, CRITIC_LATE = 30, 20
+
+
+def critic_explained_variance(controllers: dict[str, list[str]]) -> dict:
+    """Per controller and run: the explained variance of the returns by the critic in each
+    PPO update, as the run's TensorBoard logged it (SB3's train/explained_variance): the
+    first iteration where it exceeds CRITIC_EXPLAINS, its mean over the first CRITIC_EARLY
+    iterations and over the last CRITIC_LATE."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    out = {}
+    for name, folders in controllers.items():
+        rows = []
+        for folder in folders:
+            values: list[float] = []
+            for events in sorted(Path(folder).glob("tensorboard/**/events.out.tfevents.*")):
+                log = EventAccumulator(str(events))
+                log.Reload()
+                if "train/explained_variance" in log.Tags()["scalars"]:
+                    values += [e.value for e in log.Scalars("train/explained_variance")]
+            if not values:
+                continue
+            v = np.array(values)
+            above = np.flatnonzero(v > CRITIC_EXPLAINS)
+            rows.append({
+                "run": Path(folder).name,
+                "updates": len(v),
+                "first_iteration_above": int(above[0]) + 1 if len(above) else None,
+                "mean_early": float(v[:CRITIC_EARLY].mean()),
+                "mean_late": float(v[-CRITIC_LATE:].mean()),
+            })  # fmt: skip
+        if rows:
+            out[name] = rows
+    return out
 
 
 def training_curves(folders: dict[str, list[str]], steps: int) -> dict:

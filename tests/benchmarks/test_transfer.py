@@ -114,3 +114,21 @@ def test_push_episodes_are_reused_only_for_the_same_job(transfer, tmp_path, monk
     other_band = ("zero", [], [person], 1, (900.0, 1000.0))
     transfer.cached_episodes([job, other_band], tmp_path)
     assert ran == [other_band]
+
+
+def test_the_critic_table_reads_each_runs_explained_variance_from_its_tensorboard(
+    transfer, tmp_path
+):
+    from torch.utils.tensorboard import SummaryWriter
+
+    run = tmp_path / "method-dr_seed-0"
+    values = [0.0] * 35 + [0.5] * 25  # explains nothing for 35 iterations, then half
+    writer = SummaryWriter(str(run / "tensorboard" / "PPO_1"))
+    for step, value in enumerate(values):
+        writer.add_scalar("train/explained_variance", value, step)
+    writer.close()
+    table = transfer.critic_explained_variance({"dr": [str(run)], "none": [str(tmp_path)]})
+    assert list(table) == ["dr"]  # a folder without a TensorBoard has no row
+    (row,) = table["dr"]
+    assert row["updates"] == 60 and row["first_iteration_above"] == 36
+    assert row["mean_early"] == 0.0 and row["mean_late"] == pytest.approx(0.5)
