@@ -1,5 +1,6 @@
 import json
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -248,3 +249,21 @@ def test_scaled_rewards_resume_with_the_killed_runs_return_statistics(tmp_path, 
     assert venv.normalize_reward(np.array([3.0])) == pytest.approx(
         3.0 / np.sqrt(saved["var"] + venv.epsilon), rel=1e-6
     )
+
+
+def test_an_idle_baseline_pays_the_training_rewards_over_the_zero_actions(tmp_path):
+    from fallsafe.learn.counterfactual import CounterfactualBaseline
+
+    run = TransferTraining(_config(method="dr", reward_baseline="idle"), tmp_path, **QUIET)
+    venv = run.venv_for("learn")
+    wrappers = []
+    env = venv.envs[0]
+    while isinstance(env, gym.Wrapper):
+        wrappers.append(env)
+        env = env.env
+    baseline = next(w for w in wrappers if isinstance(w, CounterfactualBaseline))
+    assert baseline.gamma == 0.99
+    venv.reset()
+    # zero forces: the cart-pole's own twin, so nothing gained or lost
+    _, rewards, _, _ = venv.step(np.zeros((venv.num_envs, 1)))
+    assert np.all(rewards == 0.0)

@@ -161,6 +161,12 @@ class TransferConfig(BaseModel):
         "discounted return, so that the critic learns values of order one (the returns' "
         "test figures stay unscaled)",
     )
+    reward_baseline: Literal["none", "idle"] = Field(
+        "none",
+        description="'idle': PPO learns from the rewards over those of the zero action "
+        "(the idle device) from the same start, played on a twin of each training episode "
+        "(twice the simulation; the learning curve is then the gain over it)",
+    )
     # ablations
     observable: list[str] | None = Field(
         None, description="parameters given as mu (the rest hidden) [the task's split]"

@@ -24,6 +24,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 
 from fallsafe.errors import FallsafeError
+from fallsafe.learn.counterfactual import CounterfactualBaseline
 from fallsafe.learn.critic_state import CriticStateInInfo, extended_box
 from fallsafe.params import ParameterSpace
 
@@ -114,16 +115,22 @@ def make_vec_env(
     seed: int,
     options: Mapping[str, Any] | None = None,
     critic_state: bool = False,
+    baseline_gamma: float | None = None,
 ) -> VecEnv:
     """n_envs copies of `task` observing the parameters `observed`, each episode's values
     from `choices`; `options` go to the task. With `critic_state` each info carries the
-    task's critic state (`fallsafe.learn.critic_state`)."""
+    task's critic state (`fallsafe.learn.critic_state`); with `baseline_gamma` the rewards
+    are those over the zero action's from the same start (`fallsafe.learn.counterfactual`,
+    that discount where an episode ends first)."""
 
     def make(i: int) -> Callable[[], gym.Env]:
         def thunk() -> gym.Env:
             env = gym.make(task, observed=list(observed), **(options or {}))
             if critic_state:
                 env = CriticStateInInfo(env)
+            if baseline_gamma is not None:
+                twin = gym.make(task, observed=list(observed), **(options or {}))
+                env = CounterfactualBaseline(env, twin, baseline_gamma)
             # Monitor: episode returns reach PPO's ep_info_buffer (the learning curve).
             return Monitor(ParameterSchedule(env, choices, seed * 1000 + i))
 

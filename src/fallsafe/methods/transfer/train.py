@@ -171,18 +171,26 @@ class TransferTraining(TrainingRun):
         running spread (carried over from the previous chunk's environments)."""
         c = self.config
         critic = bool(self.critic_dim)
+        gamma = PPOSettings.of(c).gamma if c.reward_baseline == "idle" else None
         if kind == "learn":
             venv = make_vec_env(
                 c.task_id, self.observed, self.environments.train, c.n_envs, c.seed,
-                c.task_options, critic,
+                c.task_options, critic, gamma,
             )  # fmt: skip
         else:
             train = self.environments.train
             choices = [self.environments.reference] if kind == "pretrain" else train
             self.recorder = StateRecorder(
                 make_vec_env(
-                    c.task_id, self.mu, choices, c.n_envs, c.seed + 1, c.task_options, critic
-                )
+                    c.task_id,
+                    self.mu,
+                    choices,
+                    c.n_envs,
+                    c.seed + 1,
+                    c.task_options,
+                    critic,
+                    gamma,
+                )  # fmt: skip
             )
             if kind == "pretrain":
                 venv = ZeroErrorVecEnv(self.recorder, self.error_fn.error_dim)
