@@ -407,7 +407,9 @@ PUSH_STUDY_SEEDS = 2
 #: them); with a privileged critic (it sees the person's full state, the push and every
 #: parameter) and with rewards scaled to returns of order one (unscaled, the critic needs
 #: some 40 PPO iterations to reach the returns' scale before it explains any of them), each
-#: alone and together, and together on the boundary band at 90 N m.
+#: alone and together, and together on the boundary band at 90 N m, there also with the
+#: idle device's rewards on the same start taken away (the return is then the device's
+#: gain, without the push's share).
 BOUNDARY = {"push_min": 400.0, "push_max": 1200.0}
 PRIVILEGED_SCALED = {"critic": "privileged", "normalise_reward": True}
 PUSH_STUDY_RUNS: dict[str, dict] = {
@@ -418,6 +420,11 @@ PUSH_STUDY_RUNS: dict[str, dict] = {
     "dr privileged-critic scaled-rewards": PRIVILEGED_SCALED,
     "dr privileged-critic scaled-rewards boundary-trained 90Nm": {
         **PRIVILEGED_SCALED,
+        "task_options": {**BOUNDARY, "torque_limit": 90.0},
+    },
+    "dr idle-baseline privileged-critic scaled-rewards boundary-trained 90Nm": {
+        **PRIVILEGED_SCALED,
+        "reward_baseline": "idle",
         "task_options": {**BOUNDARY, "torque_limit": 90.0},
     },
 }
