@@ -134,7 +134,7 @@ class TransferTraining(TrainingRun):
         self.error_steps = 0  # simulation steps spent on error-function data
         self.error_fits: list[dict[str, float]] = []
         self.chunk = 0
-        self.return_stats: dict[str, float] | None = None  # normalise_reward: the last venv's
+        self.scaler = None  # normalise_reward: the latest environments' reward scaler
 
     # -- environments and model -------------------------------------------------------
     def chunks(self) -> list[tuple[str, int]]:
@@ -200,10 +200,11 @@ class TransferTraining(TrainingRun):
                 )
         if critic:
             venv = CriticStateVecEnv(venv, self.critic_dim)
+        previous = self._return_stats()
         if c.normalise_reward:
             venv = scaled_rewards(venv, PPOSettings.of(c).gamma)
-            if self.return_stats is not None:
-                restore_return_statistics(venv, self.return_stats)
+            if previous is not None:
+                restore_return_statistics(venv, previous)
         self.scaler = venv if c.normalise_reward else None
         return venv
 
@@ -283,7 +284,6 @@ class TransferTraining(TrainingRun):
             next_kind, steps = chunks[self.chunk]
             if next_kind != kind:  # pre-training done: the error-aware environments now
                 recorded = self.recorder.states
-                self.return_stats = self._return_stats()
                 self.model.set_env(self.venv_for(next_kind))
                 self.recorder.states = recorded
                 kind = next_kind
