@@ -126,6 +126,13 @@ def cached_region(config, path: Path) -> dict:
     return result
 
 
+def policy_device(manifest: dict) -> dict:
+    """The task options a policy was trained with (its device: torque limit and the like),
+    less the training pushes, which the region sets itself."""
+    options = manifest["config"].get("task_options") or {}
+    return {key: value for key, value in options.items() if key not in ("push_min", "push_max")}
+
+
 def people_regions(
     folders: dict[str, list[str]], people: list[dict], trials: int, cache: Path
 ) -> dict:
@@ -133,22 +140,25 @@ def people_regions(
     each method's policy, per seed; the mean areas. Each region is kept under `cache`."""
     from fallsafe.evaluate import RegionConfig
 
-    def area(controller: str, observed: list[str], k: int, name: str) -> float:
+    def area(controller: str, observed: list[str], k: int, name: str, device: dict) -> float:
         config = RegionConfig(
             **REGION, controller=controller, trials=trials,
-            task_kwargs={"observed": observed, "params": people[k]},
+            task_kwargs={**device, "observed": observed, "params": people[k]},
         )  # fmt: skip
         return cached_region(config, cache / f"{name}-person{k}.json")["area_N2"]
 
-    idle = [area("zero", [], k, "idle") for k in range(len(people))]
+    idle = [area("zero", [], k, "idle", {}) for k in range(len(people))]
     out = {"idle": {"area_N2_per_person": idle, "mean_area_N2": float(np.mean(idle))}}
     print(f"idle device: mean region {out['idle']['mean_area_N2']:.0f} N^2", flush=True)
     for method in METHODS:
         areas = []  # [seed][person]
         for folder in folders[method]:
-            observed = json.loads((Path(folder) / "manifest.json").read_text())["observed"]
+            manifest = json.loads((Path(folder) / "manifest.json").read_text())
+            device = policy_device(manifest)
             name = Path(folder).name
-            areas.append([area(folder, observed, k, name) for k in range(len(people))])
+            areas.append(
+                [area(folder, manifest["observed"], k, name, device) for k in range(len(people))]
+            )
         per_person = np.mean(areas, axis=0)
         out[method] = {
             "area_N2_per_seed_and_person": areas,

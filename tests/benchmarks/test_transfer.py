@@ -132,3 +132,11 @@ def test_the_critic_table_reads_each_runs_explained_variance_from_its_tensorboar
     (row,) = table["dr"]
     assert row["updates"] == 60 and row["first_iteration_above"] == 36
     assert row["mean_early"] == 0.0 and row["mean_late"] == pytest.approx(0.5)
+
+
+def test_a_policy_is_measured_on_the_device_it_was_trained_with(transfer):
+    manifest = {"config": {"task_options": {"torque_limit": 90.0, "push_min": 400.0,
+                                            "push_max": 1200.0}}}  # fmt: skip
+    assert transfer.policy_device(manifest) == {"torque_limit": 90.0}
+    assert transfer.policy_device({"config": {"task_options": None}}) == {}
+    assert transfer.policy_device({"config": {}}) == {}
