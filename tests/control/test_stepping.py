@@ -3,28 +3,15 @@ import pytest
 
 from fallsafe.control.stepping import (
     CapturePointStepper,
-    LegGeometry,
     StepPlan,
     capture_point,
     predicted_capture_point,
-    rot_x,
-    rot_y,
 )
 
-LEG = LegGeometry(thigh=0.2258, shin=0.201)
-
-
-@pytest.mark.parametrize("q", [(-0.2, 0.0, 0.4), (-0.6, 0.15, 0.9), (0.2, -0.25, 0.2)])
-def test_leg_inverse_kinematics_round_trips(q):
-    np.testing.assert_allclose(LEG.inverse(LEG.forward(*q)), q, atol=1e-9)
-
-
-def test_out_of_reach_points_straighten_the_leg():
-    pitch, roll, knee = LEG.inverse(np.array([0.0, 0.0, -1.0]))
-    assert 0.0 <= knee < 0.1 and roll == 0.0
-    ankle = LEG.forward(pitch, roll, knee)
-    assert ankle[0] == pytest.approx(0.0, abs=1e-9)  # still straight below the hip
-    assert -ankle[2] == pytest.approx(0.999 * (LEG.thigh + LEG.shin))
+# Left toe, left heel, right toe, right heel; the feet's centres; the ankles.
+FEET_POINTS = np.array([[0.13, 0.07], [-0.07, 0.07], [0.13, -0.07], [-0.07, -0.07]])
+CENTRES = np.array([[0.03, 0.07], [0.03, -0.07]])
+ANKLES = np.array([[0.0, 0.07, 0.09], [0.0, -0.07, 0.09]])
 
 
 def test_capture_point_and_its_divergence():
@@ -84,10 +71,42 @@ def test_after_a_backward_step_the_closing_step_waits_for_the_capture_point_behi
     assert plan.target[0] == pytest.approx(-0.3)
 
 
-@pytest.mark.parametrize("q", [(-0.2, 0.0, 0.4), (-0.6, 0.15, 0.9), (0.2, -0.25, 0.2)])
-def test_the_ankle_angles_keep_the_sole_near_parallel_to_the_pelvis(q):
-    ankle_pitch, ankle_roll = LEG.sole_parallel(*q)
-    pitch, roll, knee = q
-    sole = rot_y(pitch) @ rot_x(roll) @ rot_y(knee) @ rot_x(ankle_roll) @ rot_y(ankle_pitch)
-    tilt = np.arccos(np.clip(sole[2, 2], -1.0, 1.0))  # the sole's normal against the pelvis's
-    assert tilt < (1e-9 if roll == 0.0 else np.radians(2.5))  # level ankles: 0.2-0.3 rad
+def test_the_landing_point_follows_the_capture_point_early_in_the_swing():
+    stepper = CapturePointStepper(com_height=0.5, pressure_reach=0.7)
+    plan = stepper.update(0.0, np.array([0.14, 0.0]), CENTRES, FEET_POINTS, ANKLES)
+    assert plan is not None and not plan.closing
+    first = plan.target.copy()
+    # The push goes on: the capture point runs further ahead, so does the landing.
+    early = 0.3 * stepper.swing_time
+    stepper.adjust(early, np.array([0.17, 0.0]), CENTRES, FEET_POINTS, ANKLES)
+    assert plan.target[0] > first[0] + 0.01
+    assert plan.target[0] - ANKLES[1, 0] <= stepper.max_step
+    assert plan.target[2] == first[2]  # the ankle's height is the stepper's, not moved
+    # Late in the swing the landing point holds, wherever the capture point goes.
+    held = plan.target.copy()
+    late = (stepper.adjust_until + 0.1) * stepper.swing_time
+    stepper.adjust(late, np.array([0.1, 0.0]), CENTRES, FEET_POINTS, ANKLES)
+    np.testing.assert_array_equal(plan.target, held)
+
+
+def test_touch_down_ends_the_swing_where_the_foot_landed():
+    stepper = CapturePointStepper(com_height=0.5)
+    plan = stepper.update(0.0, np.array([0.2, 0.0]), CENTRES, FEET_POINTS, ANKLES)
+    landed = np.array([0.15, plan.target[1], 0.09])
+    stepper.touch_down(0.6 * stepper.swing_time, landed)
+    assert stepper.plan is None and stepper.steps == [plan]
+    np.testing.assert_array_equal(plan.target, landed)  # the step records where it landed
+    assert stepper.swing_ankle(0.7 * stepper.swing_time) is None
+
+
+def test_a_closing_step_keeps_its_landing_point():
+    stepper = CapturePointStepper(com_height=0.5)
+    feet_points = np.array([[0.13, 0.07], [-0.07, 0.07], [0.43, -0.13], [0.23, -0.13]])
+    centres = np.array([[0.03, 0.07], [0.33, -0.13]])
+    ankles = np.array([[0.0, 0.07, 0.09], [0.3, -0.13, 0.09]])
+    stepper.steps.append(StepPlan(1, -1.0, ankles[1], ankles[1]))
+    plan = stepper.update(0.0, np.array([0.35, -0.03]), centres, feet_points, ankles)
+    assert plan is not None and plan.closing
+    held = plan.target.copy()
+    stepper.adjust(0.01, np.array([0.6, -0.03]), centres, feet_points, ankles)
+    np.testing.assert_array_equal(plan.target, held)

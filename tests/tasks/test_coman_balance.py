@@ -56,37 +56,45 @@ def test_lqr_stands_and_recovers_where_pd_alone_cannot():
     assert not _survives(ComanBalance(model_based="none"), np.pi, 0.0)
 
 
-def test_stepping_steps_only_beyond_the_lqrs_reach_and_lands_the_foot_ahead():
+def test_a_step_saves_a_forward_push_the_lqr_alone_cannot():
+    assert not _survives(ComanBalance(model_based="lqr", episode_seconds=1.5), 0.0, 110.0)
     env = ComanBalance(model_based="stepping", episode_seconds=1.5)
-    assert _survives(env, 0.0, 50.0) and env.stepper.steps == []  # the LQR alone copes
-    env.reset(seed=0, options={"pushes": [Push("torso", 0.0, 100.0, 0.2, 0.5)]})
+    env.reset(seed=0, options={"pushes": [Push("torso", 0.0, 110.0, 0.2, 0.5)]})
     feet = env.data.site_xpos[env._foot_sites].copy()
-    lifted = 0.0
-    while not env.stepper.steps or env.stepper.plan is not None:
+    lifted, lowest = 0.0, env.data.subtree_com[env._pelvis, 2]
+    while True:
         _, _, terminated, truncated, _ = env.step(np.zeros(12))
-        assert not (terminated or truncated)
+        if terminated or truncated:
+            break
         if env.stepper.plan is not None:
             swing = env.stepper.plan.side
             lifted = max(lifted, env.data.site_xpos[env._foot_sites[2 * swing], 2])
-            # The LQR's torques go to the stance leg only while the other swings.
-            side = ("left", "right")[swing]
-            tau = env.model_torque()
-            assert tau[coman.JOINTS.index(f"{side}_ankle_pitch")] == 0.0
-            assert tau[coman.JOINTS.index(f"{side}_hip_pitch")] == 0.0
+            lowest = min(lowest, env.data.subtree_com[env._pelvis, 2])
+            # The whole-body controller drives every joint within its torque limit.
+            assert env._whole_body_on
+            assert np.all(np.abs(env.model_torque()) <= env._torque_limit + 1e-6)
+    assert truncated and not terminated  # still standing at the episode's end
     first = env.stepper.steps[0]
     assert lifted > 0.02  # the swing foot left the floor
     moved = env.data.site_xpos[env._foot_sites[2 * first.side]] - feet[2 * first.side]
     assert moved[0] > 0.1  # and came down ahead
-    # A new episode starts on both feet with no step planned.
+    assert lowest > env._com_height - 0.04  # the stance leg holds the COM up
+    # A new episode starts on both feet, the LQR in charge, no step planned.
     env.reset(seed=1)
-    assert env.stepper.steps == [] and env.stepper.plan is None and env._placed == [None, None]
+    assert env.stepper.steps == [] and env.stepper.plan is None and not env._whole_body_on
     targets, _ = env.compose(np.zeros(12))
     np.testing.assert_array_equal(targets, env._stand_targets)
 
 
-def test_step_trigger_must_not_be_negative():
-    with pytest.raises(FallsafeError, match="step_trigger -0.1 m"):
-        ComanBalance(model_based="stepping", step_trigger=-0.1)
+def test_a_push_the_lqr_can_take_needs_no_step():
+    env = ComanBalance(model_based="stepping", episode_seconds=1.5)
+    assert _survives(env, 0.0, 50.0) and env.stepper.steps == []
+
+
+@pytest.mark.parametrize("option", ["step_trigger", "takeover_margin"])
+def test_stepping_margins_must_not_be_negative(option):
+    with pytest.raises(FallsafeError, match=f"{option} -0.1 m"):
+        ComanBalance(model_based="stepping", **{option: -0.1})
 
 
 def test_episodes_report_to_the_sampler():

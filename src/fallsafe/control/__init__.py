@@ -1,5 +1,5 @@
-"""Model-based controllers: PD (`pd`), LQR balance (`lqr`), capture-point stepping with leg
-inverse kinematics (`stepping`)."""
+"""Model-based controllers: PD (`pd`), LQR balance (`lqr`), capture-point stepping
+(`stepping`), whole-body inverse dynamics on the feet's contacts (`whole_body`)."""
 
 from fallsafe.control.pd import (
     ConstantController,

@@ -1,5 +1,5 @@
 """Stepping on the linear inverted pendulum: capture point, where and when to step, and the
-swing leg's joint targets by inverse kinematics.
+swing foot's path.
 
 The LIP's capture point xi = c + cdot / omega (omega = sqrt(g / z0)) is where the COM comes
 to rest if the centre of pressure moves there at once. While it stays inside the feet, the
@@ -7,7 +7,9 @@ ankles can balance; once it leaves them beyond `trigger_margin`, the stepper lif
 (first the one on the side the capture point has gone, then the feet alternate) and puts
 it where the capture point will be when the foot lands: during a swing of T s on the
 stance foot p, xi(T) = p + (xi0 - p) e^(omega T). Once the capture point has passed the
-foot that stepped, a closing step brings the other foot alongside it.
+foot that stepped, a closing step brings the other foot alongside it. While a foot swings,
+`adjust` moves its landing point with the capture point (the push may still be acting),
+and `touch_down` ends the swing where the foot has landed.
 """
 
 from __future__ import annotations
@@ -31,71 +33,13 @@ def predicted_capture_point(
     return stance + (capture - stance) * np.exp(omega * seconds)
 
 
-def rot_x(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def rot_y(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def rot_z(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-@dataclass(frozen=True)
-class LegGeometry:
-    """A leg whose hip pitch and roll axes meet at the hip point, a knee about y, and an
-    ankle; lengths in m."""
-
-    thigh: float
-    shin: float
-
-    def inverse(self, hip_to_ankle: np.ndarray) -> tuple[float, float, float]:
-        """(hip pitch, hip roll, knee) putting the ankle at `hip_to_ankle` (pelvis frame).
-
-        The chain is Ry(pitch) Rx(roll) [(0, 0, -thigh) + Ry(knee) (0, 0, -shin)]; a point out
-        of reach is pulled in to the straight leg."""
-        d = np.asarray(hip_to_ankle, dtype=float)
-        reach = np.linalg.norm(d)
-        longest = (self.thigh + self.shin) * 0.999
-        if reach > longest:
-            d = d * longest / reach
-            reach = longest
-        cos_knee = (reach**2 - self.thigh**2 - self.shin**2) / (2 * self.thigh * self.shin)
-        knee = float(np.arccos(np.clip(cos_knee, -1.0, 1.0)))
-        a = self.thigh + self.shin * np.cos(knee)
-        b = -self.shin * np.sin(knee)
-        roll = float(np.arcsin(np.clip(d[1] / a, -1.0, 1.0)))
-        w = -np.cos(roll) * a
-        pitch = float(np.arctan2(d[0], d[2]) - np.arctan2(b, w))
-        pitch = float(np.angle(np.exp(1j * pitch)))  # wrap to (-pi, pi]
-        return pitch, roll, knee
-
-    def sole_parallel(self, pitch: float, roll: float, knee: float) -> tuple[float, float]:
-        """(ankle pitch, ankle roll) keeping the sole near parallel to the pelvis: the
-        entries of Rx(ankle roll) Ry(ankle pitch) matched to the inverse of Ry(pitch)
-        Rx(roll) Ry(knee). Two axes cannot undo the chain's twist about the leg, so with hip
-        roll the sole keeps a small tilt (2 deg at 0.25 rad)."""
-        undo = (rot_y(pitch) @ rot_x(roll) @ rot_y(knee)).T
-        return float(np.arctan2(undo[0, 2], undo[0, 0])), float(np.arctan2(undo[2, 1], undo[1, 1]))
-
-    def forward(self, pitch: float, roll: float, knee: float) -> np.ndarray:
-        v = np.array([-self.shin * np.sin(knee), 0.0, -self.thigh - self.shin * np.cos(knee)])
-        cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
-        v = np.array([v[0], -sr * v[2], cr * v[2]])
-        return np.array([cp * v[0] + sp * v[2], v[1], -sp * v[0] + cp * v[2]])
-
-
 @dataclass
 class StepPlan:
     side: int  # index of the swing foot
     start_time: float
     start: np.ndarray  # swing ankle position at lift-off, world
     target: np.ndarray  # swing ankle position at touch-down, world
+    closing: bool = False  # a closing step: the trailing foot brought beside the other
 
 
 @dataclass
@@ -113,6 +57,7 @@ class CapturePointStepper:
     min_width: float = 0.12
     max_width: float = 0.2
     close_distance: float = 0.12  # feet this far apart (x) get a closing step
+    adjust_until: float = 0.7  # share of the swing during which the landing point follows
     plan: StepPlan | None = None
     steps: list[StepPlan] = field(default_factory=list)
 
@@ -145,6 +90,22 @@ class CapturePointStepper:
             # The foot on the side the capture point went (index 0 is the left foot).
             lateral = capture[1] - feet_centres[:, 1].mean()
             side = 0 if lateral > 0 else 1
+        target = self._landing(side, capture, feet_centres, feet_points, ankles, self.swing_time)
+        self.plan = StepPlan(side, time + self.shift_time, ankles[side].copy(), target)
+        self.steps.append(self.plan)
+        return self.plan
+
+    def _landing(
+        self,
+        side: int,
+        capture: np.ndarray,
+        feet_centres: np.ndarray,
+        feet_points: np.ndarray,
+        ankles: np.ndarray,
+        seconds: float,
+    ) -> np.ndarray:
+        """Where the swing ankle of `side` should land for the capture point to be there
+        (plus `landing_margin`) in `seconds`, within the step's length and width limits."""
         stance = feet_centres[1 - side]
         # Where the stance ankle holds the centre of pressure: `pressure_reach` of the way
         # from the sole's centre to its edge toward the capture point.
@@ -152,7 +113,7 @@ class CapturePointStepper:
         edge = np.clip(capture, sole.min(axis=0), sole.max(axis=0))
         pressure = stance + self.pressure_reach * (edge - stance)
         landing = predicted_capture_point(
-            capture, pressure, self.com_height, self.shift_time + self.swing_time
+            capture, pressure, self.com_height, self.shift_time + seconds
         )
         direction = landing - stance
         length = np.linalg.norm(direction)
@@ -165,9 +126,34 @@ class CapturePointStepper:
         centre_to_ankle = ankles[side, :2] - feet_centres[side]
         target = ankles[side].copy()
         target[:2] = stance + step + centre_to_ankle
-        self.plan = StepPlan(side, time + self.shift_time, ankles[side].copy(), target)
-        self.steps.append(self.plan)
-        return self.plan
+        return target
+
+    def adjust(
+        self,
+        time: float,
+        capture: np.ndarray,
+        feet_centres: np.ndarray,
+        feet_points: np.ndarray,
+        ankles: np.ndarray,
+    ) -> None:
+        """Move the swinging foot's landing point to where the capture point will be when
+        it lands, until `adjust_until` of the swing has passed (a closing step keeps its
+        place)."""
+        plan = self.plan
+        if plan is None or plan.closing:
+            return
+        elapsed = time - plan.start_time
+        if elapsed >= self.adjust_until * self.swing_time:
+            return
+        remaining = self.swing_time - max(elapsed, 0.0)
+        target = self._landing(plan.side, capture, feet_centres, feet_points, ankles, remaining)
+        plan.target[:2] = target[:2]
+
+    def touch_down(self, time: float, ankle: np.ndarray) -> None:
+        """End the swing now, the foot landed with its ankle at `ankle`."""
+        if self.plan is not None:
+            self.plan.target = np.asarray(ankle, dtype=float).copy()
+            self.plan = None
 
     def _closing_step(
         self, time: float, capture: np.ndarray, feet_centres: np.ndarray, ankles: np.ndarray
@@ -187,7 +173,9 @@ class CapturePointStepper:
             return None
         target = ankles[side].copy()
         target[0] = ankles[lead, 0]
-        self.plan = StepPlan(side, time + self.shift_time, ankles[side].copy(), target)
+        self.plan = StepPlan(
+            side, time + self.shift_time, ankles[side].copy(), target, closing=True
+        )
         self.steps.append(self.plan)
         return self.plan
 

@@ -16,11 +16,19 @@ bonus) is in info["thesis_reward"]. Each episode's push, on the torso for `push_
 s, comes from `push_sampler` (fallsafe.learn.push_sampling) unless reset() is given pushes.
 Success: the COM still above the fall height at the episode's end.
 
-With model_based="stepping" the LQR balances until the capture point has left the feet by
-`step_trigger` m; then the capture-point stepper (fallsafe.control.stepping) swings a foot
-to where the capture point will be, and the legs' servo targets come from inverse
-kinematics: the swing ankle along the stepper's path, each standing foot held where it
-landed with the pelvis upright.
+With model_based="stepping" the LQR balances until the capture point comes within
+`takeover_margin` m of the feet's edge; from then on, for the rest of the episode, a
+whole-body controller (fallsafe.control.whole_body: inverse dynamics as a quadratic
+program with the soles' contact and the joints' torque limits as constraints) drives every
+joint. It holds the centre of pressure where the capture-point law puts it,
+
+    p = clip(xi + k (xi - centre of support)),  inside the standing feet,
+
+and once the capture point has left the feet by `step_trigger` m the capture-point
+stepper (fallsafe.control.stepping) swings a foot to where the capture point will be; the
+landing point follows the capture point during the first part of the swing, and the swing
+ends when the foot takes weight. The servos then hold no force (their target follows the
+joint), so the motors carry the whole-body torques plus the residual.
 """
 
 from __future__ import annotations
@@ -33,8 +41,15 @@ import numpy as np
 
 from fallsafe.bodies import coman
 from fallsafe.control.lqr import InvertedPendulum, LQRBalance, tilt_state
-from fallsafe.control.stepping import CapturePointStepper, LegGeometry, capture_point, rot_z
+from fallsafe.control.stepping import GRAVITY, CapturePointStepper, capture_point
+from fallsafe.control.whole_body import (
+    StanceFoot,
+    SwingFoot,
+    WholeBodyController,
+    WholeBodyWeights,
+)
 from fallsafe.errors import FallsafeError
+from fallsafe.sim.contact import floor_contacts
 from fallsafe.sim.push import Push
 from fallsafe.tasks.coman_stand import ComanStand, _box
 
@@ -57,9 +72,14 @@ TARGET_JOINTS = (
 ACTION_NAMES = TORQUE_JOINTS + TARGET_JOINTS
 OBS_SCALE = (20.0, 2.0)  # per m of COM offset, per m/s of COM velocity
 SIDES = ("left", "right")  # the stepper's foot 0 is the left foot
-# The LQR alone (Q = diag(1000, 1000, 10, 10)) recovers 80 N forward pushes whose capture
-# point goes 8.4 cm past the toes and falls at 85 N: steps start beyond that.
-STEP_TRIGGER = 0.09
+# How the whole-body controller steps and balances (measured on the stepping protocol).
+STEPPER = {"max_width": 0.3, "pressure_reach": 0.7, "adjust_until": 0.7}
+WHOLE_BODY = WholeBodyWeights(swing=100.0)
+PRESSURE_GAIN = 1.0  # k of the capture-point law
+PRESSURE_MARGIN = 0.03  # m: each foot's own centre-of-pressure target stays this far inside
+ARM_POSTURE = 100.0  # weight of the arms' posture against the legs' and waist's
+MAX_CROUCH = 0.03  # m the COM may be lowered for the standing legs to reach their feet
+TOUCH_DOWN = (0.6, 30.0)  # a swing ends once past this share of it, at this load (N)
 
 
 class ComanBalance(ComanStand):
@@ -78,7 +98,8 @@ class ComanBalance(ComanStand):
         w_p: float = 1.0,
         w_d: float = 0.1,
         fall: str = "height:com:0.3",
-        step_trigger: float = STEP_TRIGGER,
+        step_trigger: float = 0.0,
+        takeover_margin: float = 0.05,
         **kwargs: Any,
     ):
         if model_based not in ("lqr", "stepping", "none"):
@@ -90,8 +111,14 @@ class ComanBalance(ComanStand):
                 f"step_trigger {step_trigger} m: expected >= 0 (how far the capture point "
                 "leaves the feet before a step)"
             )
+        if takeover_margin < 0:
+            raise FallsafeError(
+                f"takeover_margin {takeover_margin} m: expected >= 0 (how near the feet's "
+                "edge the capture point comes before the whole-body controller takes over)"
+            )
         self.model_based = model_based
-        self.step_trigger = step_trigger  # used with model_based="stepping" only
+        # used with model_based="stepping" only
+        self.step_trigger, self.takeover_margin = step_trigger, takeover_margin
         self.Q, self.R = tuple(Q), tuple(R)
         self.push_sampler = push_sampler
         self.push_onset, self.push_duration = push_onset, push_duration
@@ -138,42 +165,46 @@ class ComanBalance(ComanStand):
         self._ankle_roll = [joint["left_ankle_roll"], joint["right_ankle_roll"]]
         self._hip_pitch = [joint["left_hip_pitch"], joint["right_hip_pitch"]]
         self._hip_roll = [joint["left_hip_roll"], joint["right_hip_roll"]]
-        self._knee = [joint["left_knee"], joint["right_knee"]]
+        self.stepper = None
+        if self.model_based == "stepping":
+            self.stepper = CapturePointStepper(
+                self.pendulum.com_height, trigger_margin=self.step_trigger, **STEPPER
+            )
+            joints = list(coman.JOINTS)
+            arms = [("shoulder" in j or "elbow" in j) for j in joints]
+            self.whole_body = WholeBodyController(
+                m, self._pelvis, self._vadr, self._qadr, self._stand_targets,
+                self._torque_limit, WHOLE_BODY,
+                upright_bodies=(m.body(coman.TORSO).id,),
+                posture_scale=np.where(arms, ARM_POSTURE, 1.0),
+            )  # fmt: skip
+        self._feet_bodies = [m.body(f"{side}_foot").id for side in SIDES]
         self._hips = [m.body(f"{side}_thigh_upper").id for side in SIDES]
         self._hip_height = float(d.xpos[self._hips[0], 2])
-        scale = (self._build_params or {}).get("length_scale", 1.0)
-        self.leg = LegGeometry(thigh=coman.THIGH * scale, shin=coman.SHIN * scale)
-        self.stepper = (
-            CapturePointStepper(self.pendulum.com_height, trigger_margin=self.step_trigger)
-            if self.model_based == "stepping"
-            else None
-        )
-        self._placed: list[np.ndarray | None] = [None, None]  # where standing feet stay
+        self._length_scale = (self._build_params or {}).get("length_scale", 1.0)
+        self._com_height = float(d.subtree_com[self._pelvis, 2])
+        self._floor = m.geom_bodyid == 0
+        self._whole_body_on = False
 
     # --- the torque equation ------------------------------------------------------------
     def model_torque(self) -> np.ndarray:
-        """The model-based controller's joint torques (23, in JOINTS order), N m."""
+        """The model-based controller's joint torques (23, in JOINTS order), N m: the LQR's,
+        or the whole-body controller's once it has taken over."""
         tau = np.zeros(len(coman.JOINTS))
         if self.model_based == "none":
             return tau
+        if self._whole_body_on:
+            return self.whole_body_torque()
         d = self.data
         com = d.subtree_com[self._pelvis] - self.support_centre() - self.com_target
         state = tilt_state(com, d.subtree_linvel[self._pelvis], self.pendulum.com_height)
         ankle, hip = self.lqr.split(self.lqr.body_torque(state))
-        swing = self.stepper.plan.side if self.stepper and self.stepper.plan else None
-        if swing is not None:
-            # On one foot, sideways balance is the step's: the roll torques would tip the
-            # stance foot onto its edge.
-            ankle[1] = hip[1] = 0.0
         # A joint pushes its child (the foot, the thigh) one way and the body above the
-        # other: to put torque u on the body, each of the two joints gives -u / 2 (the
-        # stance leg alone gives -u while the other swings).
-        share = np.array([0.0 if leg == swing else 1.0 for leg in (0, 1)])
-        share /= share.sum()
-        tau[self._ankle_pitch] = -ankle[0] * share
-        tau[self._ankle_roll] = -ankle[1] * share
-        tau[self._hip_pitch] = -hip[0] * share
-        tau[self._hip_roll] = -hip[1] * share
+        # other: to put torque u on the body, each of the two joints gives -u / 2.
+        tau[self._ankle_pitch] = -ankle[0] / 2
+        tau[self._ankle_roll] = -ankle[1] / 2
+        tau[self._hip_pitch] = -hip[0] / 2
+        tau[self._hip_roll] = -hip[1] / 2
         return tau
 
     # --- stepping -----------------------------------------------------------------------
@@ -186,58 +217,94 @@ class ComanBalance(ComanStand):
         stance = self._foot_sites[2 * (1 - plan.side) : 2 * (1 - plan.side) + 2]
         return self.data.site_xpos[stance].mean(axis=0)
 
+    def capture(self) -> np.ndarray:
+        d = self.data
+        com, vel = d.subtree_com[self._pelvis], d.subtree_linvel[self._pelvis]
+        return capture_point(com[:2], vel[:2], self.pendulum.com_height)
+
+    def feet_loads(self) -> np.ndarray:
+        """Normal force of the floor on the left and right foot, N."""
+        loads = np.zeros(2)
+        for body, _, normal in floor_contacts(self.model, self.data, self._floor):
+            for k in (0, 1):
+                if body == self._feet_bodies[k]:
+                    loads[k] += normal
+        return loads
+
     def update_steps(self) -> None:
-        """Let the stepper start or end a step, and note where each standing foot stays."""
+        """Hand over to the whole-body controller once the capture point nears the feet's
+        edge; then let the stepper start, adjust or end a step."""
         d = self.data
         sites = d.site_xpos[self._foot_sites]  # left toe, left heel, right toe, right heel
+        xi = self.capture()
+        if not self._whole_body_on:
+            low, high = sites[:, :2].min(axis=0), sites[:, :2].max(axis=0)
+            margin = self.takeover_margin
+            self._whole_body_on = bool(np.any(xi < low + margin) or np.any(xi > high - margin))
+            if not self._whole_body_on:
+                return
         centres = np.array([sites[:2, :2].mean(axis=0), sites[2:, :2].mean(axis=0)])
         ankles = d.xpos[self._ankles]
-        com = d.subtree_com[self._pelvis]
-        xi = capture_point(com[:2], d.subtree_linvel[self._pelvis, :2], self.pendulum.com_height)
-        before = self.stepper.plan
-        plan = self.stepper.update(d.time, xi, centres, sites[:, :2], ankles)
-        if plan is not None and before is None:
-            self._placed[1 - plan.side] = ankles[1 - plan.side].copy()
-        if before is not None and plan is not before:
-            self._placed[before.side] = before.target  # touch-down: it stays there
-
-    def leg_targets(self, targets: np.ndarray) -> None:
-        """Servo targets of the legs once stepping has begun: hip pitch, roll and knee by
-        inverse kinematics, the ankles keeping the sole parallel to the pelvis (level while
-        it is upright). The swing ankle follows the
-        stepper's path (in the pelvis's frame, however it leans); a standing foot stays
-        where it landed under an upright pelvis, as high as the standing legs reach."""
-        d = self.data
-        pelvis = d.xmat[self._pelvis].reshape(3, 3)
-        yaw = np.arctan2(pelvis[1, 0], pelvis[0, 0])
-        upright = rot_z(yaw)
         plan = self.stepper.plan
-        reach = 0.97 * (self.leg.thigh + self.leg.shin)
-        height = self._hip_height
-        for leg in (0, 1):
-            if self._placed[leg] is not None and (plan is None or plan.side != leg):
-                flat = np.linalg.norm(d.xpos[self._hips[leg], :2] - self._placed[leg][:2])
-                rise = np.sqrt(max(reach**2 - flat**2, 0.01))
-                height = min(height, self._placed[leg][2] + rise)
-        for leg in (0, 1):
-            hip = d.xpos[self._hips[leg]].copy()
-            if plan is not None and plan.side == leg and d.time >= plan.start_time:
-                goal, frame = self.stepper.swing_ankle(d.time), pelvis
-            elif plan is not None and plan.side == leg:
-                goal, frame = plan.start, upright  # not lifted yet
-                hip[2] = height
-            elif self._placed[leg] is not None:
-                goal, frame = self._placed[leg], upright
-                hip[2] = height
-            else:
-                continue
-            pitch, roll, knee = self.leg.inverse(frame.T @ (goal - hip))
-            ankle_pitch, ankle_roll = self.leg.sole_parallel(pitch, roll, knee)
-            targets[self._hip_pitch[leg]] = pitch
-            targets[self._hip_roll[leg]] = roll
-            targets[self._knee[leg]] = knee
-            targets[self._ankle_roll[leg]] = ankle_roll
-            targets[self._ankle_pitch[leg]] = ankle_pitch
+        if plan is not None and d.time - plan.start_time > TOUCH_DOWN[0] * self.stepper.swing_time:
+            if self.feet_loads()[plan.side] > TOUCH_DOWN[1]:
+                self.stepper.touch_down(d.time, ankles[plan.side])
+        before = self.stepper.plan
+        self.stepper.update(d.time, xi, centres, sites[:, :2], ankles)
+        if self.stepper.plan is not None and self.stepper.plan is before:
+            self.stepper.adjust(d.time, xi, centres, sites[:, :2], ankles)
+
+    def whole_body_torque(self) -> np.ndarray:
+        """The whole-body controller's torques: the centre of pressure by the capture-point
+        law over the standing feet, the swing foot along the stepper's path."""
+        d = self.data
+        sites = d.site_xpos[self._foot_sites]
+        centres = [sites[:2].mean(axis=0), sites[2:].mean(axis=0)]
+        plan = self.stepper.plan
+        swing = plan.side if plan is not None and d.time >= plan.start_time else None
+        standing = [k for k in (0, 1) if k != swing]
+        soles = np.vstack([sites[2 * k : 2 * k + 2, :2] for k in standing])
+        inset = np.array([0.0, coman.FOOT_HALF_WIDTH - 0.01])
+        low, high = soles.min(axis=0) - inset, soles.max(axis=0) + inset
+        centre = np.mean([centres[k][:2] for k in standing], axis=0)
+        xi = self.capture()
+        pressure = np.clip(xi + PRESSURE_GAIN * (xi - centre), low, high)
+        feet = []
+        half_length = (coman.FOOT_X[1] - coman.FOOT_X[0]) / 2
+        for k in standing:
+            sole = sites[2 * k : 2 * k + 2, :2]
+            own_low = sole.min(axis=0) + [PRESSURE_MARGIN, -coman.FOOT_HALF_WIDTH + 0.01]
+            own_high = sole.max(axis=0) - [PRESSURE_MARGIN, -coman.FOOT_HALF_WIDTH + 0.01]
+            own = np.array([*np.clip(pressure, own_low, own_high), centres[k][2]])
+            feet.append(
+                StanceFoot(self._feet_bodies[k], centres[k], half_length,
+                           coman.FOOT_HALF_WIDTH, own)
+            )  # fmt: skip
+        floor = float(np.mean([centres[k][2] for k in standing]))
+        omega2 = GRAVITY / self.pendulum.com_height
+        com = d.subtree_com[self._pelvis]
+        acceleration = omega2 * (com[:2] - pressure)
+        # A standing leg stretched to a far foot cannot hold the hips at standing height.
+        reach = 0.97 * (coman.THIGH + coman.SHIN) * self._length_scale
+        crouch = 0.0
+        for k in standing:
+            flat = np.linalg.norm(d.xpos[self._hips[k], :2] - d.xpos[self._ankles[k], :2])
+            allowed = d.xpos[self._ankles[k], 2] + np.sqrt(max(reach**2 - flat**2, 0.0))
+            crouch = max(crouch, self._hip_height - allowed)
+        height = self._com_height - min(crouch, MAX_CROUCH)
+        target = None
+        if swing is not None:
+            step, t = self.stepper, d.time
+            h = 0.01  # s: the path's velocity and acceleration by central differences
+            ahead, now, behind = (step.swing_ankle(t + h), step.swing_ankle(t),
+                                  step.swing_ankle(t - h))  # fmt: skip
+            target = SwingFoot(
+                self._feet_bodies[swing], d.xpos[self._ankles[swing]].copy(), now,
+                (ahead - behind) / (2 * h), (ahead - 2 * now + behind) / h**2, 0.0,
+            )  # fmt: skip
+        return self.whole_body.torques(
+            d, feet, np.array([*pressure, floor]), acceleration, height, 0.0, target
+        )
 
     def compose(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(servo targets, motor torques) for an action, both in JOINTS order. With the
@@ -246,8 +313,10 @@ class ComanBalance(ComanStand):
         targets = self._stand_targets.copy()
         if self.stepper is not None:
             self.update_steps()
-            if self.stepper.steps:
-                self.leg_targets(targets)
+        if self._whole_body_on:
+            # Servos that follow their joint hold no force: the motors carry the torques.
+            d = self.data
+            targets = d.qpos[self._qadr] + (coman.KD / coman.KP) * d.qvel[self._vadr]
         targets[self._target_dofs] += self.target_scale * a[len(TORQUE_JOINTS) :]
         torques = self.model_torque()
         torques[self._torque_dofs] += self.torque_scale * a[: len(TORQUE_JOINTS)]
@@ -265,7 +334,7 @@ class ComanBalance(ComanStand):
         self._sampled_direction = None
         if self.stepper is not None:
             self.stepper.reset()
-        self._placed = [None, None]
+        self._whole_body_on = False
         if "pushes" not in (options or {}) and self.push_sampler is not None:
             # Drawn from the episode's seeded generator; the push starts later (onset).
             direction, magnitude = self.push_sampler.sample(self.np_random)
