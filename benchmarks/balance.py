@@ -15,12 +15,17 @@ Postural (--problem postural, the default):
 
 Writes benchmarks/results/balance.json, balance_regions.png and balance_curves.png.
 
-Stepping (--problem stepping: pushes 41-81 N within 45 deg of forward): the regions of the
-model-based controllers alone (the LQR; the LQR with the capture-point stepper) and of the
-three methods over seeds on the stepping protocol (5 directions from -45 to 45 deg),
+Stepping (--problem stepping: pushes 60-140 N within 45 deg of forward, beyond the LQR
+alone's limits): the regions of the model-based controllers alone (the LQR; the LQR with
+the whole-body stepping controller) and of the three methods over seeds on the stepping
+protocol (5 directions from -45 to 45 deg), the pushes each policy recovers by stepping,
 curves and the regions overlaid. Writes balance_stepping.json, balance_stepping_regions.png
-and balance_stepping_curves.png. --push-scale S trains on pushes S times the issue's (same
+and balance_stepping_curves.png. --push-scale S trains on pushes S times the default (same
 evaluation protocol) and writes balance_stepping-xS.json and its plots.
+
+Sensitivity (--sensitivity): adaptive sampling on the postural problem, seed 0, with k_l,
+k_u, the polygon's initial size and the update interval K each moved from its default
+alone (the thesis's study); writes balance_sensitivity.json.
 
 The plots show each method's first seed; the JSON's `methods.<name>` hold every seed's
 region (`regions_by_seed`), the area's mean, spread and values (`area_N2_mean`,
@@ -28,7 +33,7 @@ region (`regions_by_seed`), the area's mean, spread and values (`area_N2_mean`,
 
     python benchmarks/balance.py --steps 500000 --seeds 3 --runs runs/balance-bench
     python benchmarks/balance.py --problem stepping --steps 1000000 --seeds 3
-    python benchmarks/balance.py --problem stepping --steps 1000000 --seeds 3 --push-scale 1.74
+    python benchmarks/balance.py --sensitivity --steps 300000
 """
 
 from __future__ import annotations
@@ -234,6 +239,49 @@ def comparison(results: dict[str, dict], model_based: str) -> dict:
     }
 
 
+#: the pushes on which recoveries by stepping are counted, N
+STEP_COUNT_MAGNITUDES = (60.0, 80.0, 100.0, 120.0, 140.0)
+
+
+def recoveries_by_stepping(controller: str, protocol: RegionConfig) -> dict:
+    """Over the protocol's directions and STEP_COUNT_MAGNITUDES (one trial each, seed
+    1000): how many pushes `controller` ('zero' or a run folder) survives, and how many of
+    those it survives by stepping (its stepper took at least one step)."""
+    from fallsafe.bodies import coman
+    from fallsafe.learn.policy import load_policy
+    from fallsafe.sim import Push
+
+    if controller == "zero":
+        kwargs, act = protocol.task_kwargs, lambda obs: np.zeros(12)
+    else:
+        manifest = json.loads((Path(controller) / "manifest.json").read_text())
+        kwargs, act = manifest["task_kwargs"], load_policy(controller).act
+    env = ComanBalance(**kwargs)
+    low, high = protocol.sector_deg
+    directions = np.linspace(low, high, protocol.directions)
+    pushes = survived = by_stepping = 0
+    for direction in directions:
+        for magnitude in STEP_COUNT_MAGNITUDES:
+            push = Push(coman.TORSO, np.radians(direction), magnitude, protocol.duration,
+                        protocol.onset)  # fmt: skip
+            obs, _ = env.reset(seed=protocol.seed, options={"pushes": [push]})
+            while True:
+                obs, _, terminated, truncated, _ = env.step(act(obs))
+                if terminated or truncated:
+                    break
+            pushes += 1
+            if not terminated:
+                survived += 1
+                by_stepping += bool(env.stepper is not None and env.stepper.steps)
+    return {
+        "magnitudes_N": list(STEP_COUNT_MAGNITUDES),
+        "directions_deg": directions.tolist(),
+        "pushes": pushes,
+        "survived": survived,
+        "survived_by_stepping": by_stepping,
+    }
+
+
 def stepping(args: argparse.Namespace) -> None:
     start = time.perf_counter()
     settings, tag = {}, ""
@@ -268,6 +316,14 @@ def stepping(args: argparse.Namespace) -> None:
         )
         without_steps[f"{method}, steps off"] = region.to_json() | {"config": None}
         print(f"{method} with steps off: {[round(f) for f in region.max_force_N]} N", flush=True)
+    # The policies' own steps: of the pushes each survives, how many by stepping.
+    steps = {"stepping alone": recoveries_by_stepping("zero", protocol)}
+    for method in ("uniform", "adaptive"):
+        for seed, folder in enumerate(folders[method]):
+            steps[f"{method} seed {seed}"] = recoveries_by_stepping(str(folder), protocol)
+    for label, count in steps.items():
+        print(f"{label}: survives {count['survived']} of {count['pushes']}, "
+              f"{count['survived_by_stepping']} by stepping", flush=True)  # fmt: skip
     plot(
         results,
         RESULTS / f"balance_stepping{tag}_regions.png",
@@ -285,6 +341,7 @@ def stepping(args: argparse.Namespace) -> None:
         "comparison": comparison(results, "stepping alone"),
         "methods": results,
         "residual_with_steps_off": without_steps,
+        "recoveries_by_stepping": steps,
         "adaptive_gain_over_best_other_per_direction": dict(
             zip(
                 [f"{d:g}" for d in results["adaptive"]["region"]["directions_deg"]],
@@ -298,6 +355,59 @@ def stepping(args: argparse.Namespace) -> None:
     }
     path = write(f"balance_stepping{tag}.json", out)
     print(json.dumps(out["adaptive_gain_over_best_other_per_direction"], indent=1), "->", path)
+
+
+#: the thesis's sensitivity study of adaptive sampling: each parameter moved from the
+#: default (k_l 0.8, k_u 1.1, initial 5 N, K 4) with the others held
+SENSITIVITY = {
+    "k_low": (0.6, 0.9),
+    "k_high": (1.05, 1.2),
+    "initial": (2.0, 15.0),
+    "update_every": (1, 8),
+}
+
+
+def sensitivity(args: argparse.Namespace) -> None:
+    """Adaptive sampling on the postural problem, seed 0, the default and each parameter
+    of SENSITIVITY moved alone; writes balance_sensitivity.json."""
+    start = time.perf_counter()
+    runs = [{"method": "adaptive", "seed": 0}] + [
+        {"method": "adaptive", "seed": 0, "adaptive": {name: value}}
+        for name, values in SENSITIVITY.items()
+        for value in values
+    ]
+    sweep = SweepConfig(
+        method="balance",
+        settings={"problem": "postural", "total_steps": args.steps, **args.overrides},
+        runs=runs,
+        metrics=["region.area_N2"],
+    )
+    table = run_sweep(sweep, args.runs / f"sensitivity-{args.steps // 1000}k", args.jobs)
+    default = BalanceConfig().adaptive.model_dump()
+    rows = []
+    for row in table["runs"]:
+        if row["status"].startswith("failed"):
+            raise SystemExit(f"run {row['run']} {row['status']} (see {row['folder']}/train.log)")
+        changed = row["settings"].get("adaptive", {})
+        manifest = json.loads((Path(row["folder"]) / "manifest.json").read_text())
+        region = manifest["metrics"]["region"]
+        name, value = next(iter(changed.items())) if changed else ("default", None)
+        rows.append(
+            {
+                "parameter": name,
+                "value": value,
+                "adaptive": default | changed,
+                "area_N2": region["area_N2"],
+                "max_force_N": region["max_force_N"],
+                "wall_time_s": manifest["wall_time_s"],
+            }
+        )
+    base = next(r["area_N2"] for r in rows if r["parameter"] == "default")
+    for r in rows:
+        r["area_over_default"] = r["area_N2"] / base
+        print(f"{r['parameter']} {r['value']}: {r['area_N2']:.0f} N^2", flush=True)
+    out = {"budget": budget(args, start) | {"seeds": 1}, "runs": rows}
+    print("->", write("balance_sensitivity.json", out))
 
 
 def main() -> None:
@@ -316,14 +426,21 @@ def main() -> None:
         "--push-scale",
         type=float,
         default=1.0,
-        help="stepping: the training pushes (41-81 N) and the adaptive polygon's start times "
-        "this (1.74: our LQR's largest forward push over the thesis's, 80 / 46 N)",
+        help="stepping: the training pushes (60-140 N) and the adaptive polygon's start times this",
+    )
+    parser.add_argument(
+        "--sensitivity",
+        action="store_true",
+        help="postural: adaptive sampling's k_l, k_u, initial size and K each moved (seed 0)",
     )
     args = parser.parse_args()
     if args.seeds < 1:
         parser.error(f"--seeds {args.seeds}: expected 1 or more")
     args.overrides = run_settings(parser, args.set)
     args.runs.mkdir(parents=True, exist_ok=True)
+    if args.sensitivity:
+        sensitivity(args)
+        return
     if args.problem == "stepping":
         stepping(args)
         return

@@ -236,7 +236,7 @@ def demo_balance(
 ) -> None:
     """PD, LQR, and LQR with the shipped residual policy on the standing humanoid: their
     stability regions under one protocol, overlaid in regions.png, in regions.json. The
-    stepping problem adds the LQR with the capture-point stepper, and pushes within 45 deg
+    stepping problem adds the LQR with the stepping controller, and pushes within 45 deg
     of forward (5 directions).
 
     Example: fallsafe demo balance --problem stepping --trials 3

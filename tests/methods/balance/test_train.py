@@ -50,8 +50,8 @@ def test_a_run_ships_policy_manifest_and_curve(tmp_path):
 @pytest.mark.slow
 def test_stepping_problem_sets_its_own_pushes_and_protocol(tmp_path):
     config = BalanceConfig(problem="stepping", method="adaptive", **TINY)
-    assert (config.pushes.magnitude_low, config.pushes.magnitude_high) == (41.0, 81.0)
-    assert (config.adaptive.vertices, config.adaptive.initial) == (3, 41.0)
+    assert (config.pushes.magnitude_low, config.pushes.magnitude_high) == (60.0, 140.0)
+    assert (config.adaptive.vertices, config.adaptive.initial) == (3, 60.0)
     assert config.w_d == 0.5 and config.net == [32, 32, 32]
     # What a config gives wins over the problem's defaults, field by field.
     custom = BalanceConfig(problem="stepping", adaptive={"k_low": 0.5}, w_d=0.2)
@@ -73,7 +73,7 @@ def test_a_config_file_and_the_problem_flag_merge_with_the_problems_defaults(tmp
     path.write_text("adaptive:\n  k_low: 0.5\npushes:\n  magnitude_high: 90\n")
     config = _config(BalanceConfig, path, {"problem": "stepping"})
     assert config.adaptive.k_low == 0.5 and config.adaptive.vertices == 3
-    assert config.pushes.magnitude_high == 90 and config.pushes.magnitude_low == 41.0
+    assert config.pushes.magnitude_high == 90 and config.pushes.magnitude_low == 60.0
     assert config.pushes.direction_high_deg == 45.0
     path.write_text("problem: [stepping]\n")  # a list where a name belongs: one line
     with pytest.raises(FallsafeError, match="problem"):

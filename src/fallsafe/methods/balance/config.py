@@ -17,14 +17,15 @@ PROBLEM_DEFAULTS: dict[str, dict[str, Any]] = {
         "w_d": 0.1,
         "net": [32, 32],
     },
+    # Beyond what the LQR alone takes (50-80 N across the sector): pushes that need a step.
     "stepping": {
         "pushes": {
-            "magnitude_low": 41.0,
-            "magnitude_high": 81.0,
+            "magnitude_low": 60.0,
+            "magnitude_high": 140.0,
             "direction_low_deg": -45.0,
             "direction_high_deg": 45.0,
         },
-        "adaptive": {"vertices": 3, "initial": 41.0, "k_low": 0.7, "k_high": 1.1},
+        "adaptive": {"vertices": 3, "initial": 60.0, "k_low": 0.7, "k_high": 1.1},
         "w_d": 0.5,
         "net": [32, 32, 32],
     },
@@ -59,7 +60,7 @@ class BalanceConfig(BaseModel):
 
     problem: Literal["postural", "stepping"] = Field(
         "postural",
-        description="postural (pushes 1-51 N) or stepping (41-81 N within 45 deg of forward)",
+        description="postural (pushes 1-51 N) or stepping (60-140 N within 45 deg of forward)",
     )
     method: Literal["naive", "uniform", "adaptive"] = Field(
         "adaptive",
