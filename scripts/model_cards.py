@@ -27,8 +27,9 @@ FAMILIES: dict[str, dict[str, str]] = {
     "balance": {
         "what": "A residual PPO policy for the COMAN-like humanoid standing on flat ground: "
         "it adds joint torques to the LQR balance controller (in the stepping problem, the "
-        "LQR handing over to a whole-body stepping controller) so that the robot survives larger torso pushes (thesis "
-        "3.2, push recovery with residual learning and adaptive push sampling). The method "
+        "LQR handing over to a whole-body stepping controller) so that the robot survives "
+        "larger torso pushes (thesis 3.2, push recovery with residual learning and "
+        "adaptive push sampling). The method "
         "names how training pushes are drawn: `naive` (no model-based controller), "
         "`uniform` (uniform magnitudes), `adaptive` (the sampler that follows the region's "
         "boundary).",
