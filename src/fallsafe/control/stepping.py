@@ -90,7 +90,8 @@ class CapturePointStepper:
             # The foot on the side the capture point went (index 0 is the left foot).
             lateral = capture[1] - feet_centres[:, 1].mean()
             side = 0 if lateral > 0 else 1
-        target = self._landing(side, capture, feet_centres, feet_points, ankles, self.swing_time)
+        seconds = self.shift_time + self.swing_time
+        target = self._landing(side, capture, feet_centres, feet_points, ankles, seconds)
         self.plan = StepPlan(side, time + self.shift_time, ankles[side].copy(), target)
         self.steps.append(self.plan)
         return self.plan
@@ -105,16 +106,15 @@ class CapturePointStepper:
         seconds: float,
     ) -> np.ndarray:
         """Where the swing ankle of `side` should land for the capture point to be there
-        (plus `landing_margin`) in `seconds`, within the step's length and width limits."""
+        (plus `landing_margin`) when it lands, `seconds` from now, within the step's length
+        and width limits."""
         stance = feet_centres[1 - side]
         # Where the stance ankle holds the centre of pressure: `pressure_reach` of the way
         # from the sole's centre to its edge toward the capture point.
         sole = feet_points[2 * (1 - side) : 2 * (1 - side) + 2]
         edge = np.clip(capture, sole.min(axis=0), sole.max(axis=0))
         pressure = stance + self.pressure_reach * (edge - stance)
-        landing = predicted_capture_point(
-            capture, pressure, self.com_height, self.shift_time + seconds
-        )
+        landing = predicted_capture_point(capture, pressure, self.com_height, seconds)
         direction = landing - stance
         length = np.linalg.norm(direction)
         if length > 1e-9:
@@ -145,7 +145,7 @@ class CapturePointStepper:
         elapsed = time - plan.start_time
         if elapsed >= self.adjust_until * self.swing_time:
             return
-        remaining = self.swing_time - max(elapsed, 0.0)
+        remaining = self.swing_time - elapsed  # to touch-down, the shift's wait included
         target = self._landing(plan.side, capture, feet_centres, feet_points, ankles, remaining)
         plan.target[:2] = target[:2]
 

@@ -142,6 +142,9 @@ class WholeBodyController:
             np.ones(n_joints) if posture_scale is None else np.asarray(posture_scale, float)
         )
         nv = model.nv
+        # Picks the actuated joints' entries out of a qvel-sized vector.
+        self._select = np.zeros((n_joints, nv))
+        self._select[np.arange(n_joints), self.dofs] = 1.0
         self._M = np.zeros((nv, nv))
         self._jacp, self._jacr = np.zeros((3, nv)), np.zeros((3, nv))
         self._jac_com = np.zeros((3, nv))
@@ -227,8 +230,7 @@ class WholeBodyController:
         low, high = self.ranges[:, 0], self.ranges[:, 1]
         acc_high = np.maximum(2.0 * (high - q - h * dq) / h**2, -2.0 * dq / h)
         acc_low = np.minimum(2.0 * (low - q - h * dq) / h**2, -2.0 * dq / h)
-        select = np.zeros((len(self.dofs), n))
-        select[np.arange(len(self.dofs)), self.dofs] = 1.0
+        select = np.hstack([self._select, np.zeros((len(self.dofs), n - nv))])
         G.append(np.vstack([select, -select]))
         g.append(np.r_[acc_high, -acc_low])
 
@@ -273,11 +275,9 @@ class WholeBodyController:
             err = orientation_error(data.xmat[swing.body].reshape(3, 3), yaw_rotation(swing.yaw))
             angular = w.swing_kp * err - w.swing_kd * vel[3:]
             task(on_qacc(jac), np.r_[linear, angular], w.swing)
-        select = np.zeros((len(self.dofs), nv))
-        select[np.arange(len(self.dofs)), self.dofs] = 1.0
         q = data.qpos[self.qadr]
         target = w.posture_kp * (self.posture - q) - w.posture_kd * qvel[self.dofs]
-        task(on_qacc(select), target, w.posture * self.posture_scale)
+        task(on_qacc(self._select), target, w.posture * self.posture_scale)
         if nc:
             task(np.hstack([np.zeros((6 * nc, nv)), np.eye(6 * nc)]), np.zeros(6 * nc), w.wrench)
 
