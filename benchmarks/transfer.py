@@ -126,6 +126,48 @@ def cached_region(config, path: Path) -> dict:
     return result
 
 
+def cached_zero_shot(folder: str, manifest: dict, cache: Path) -> dict:
+    """The run's zero-shot test (`zero_shot_metrics`: its testing and nominal returns)
+    measured by the current code on the manifest's testing environments, kept in `cache`
+    under the policy's fingerprint (a trained policy is tested again when the way it is
+    tested changes, without training it again)."""
+    from fallsafe.files import write_json
+    from fallsafe.methods.transfer.policy import TransferPolicy
+    from fallsafe.methods.transfer.train import zero_shot_metrics
+
+    fingerprint = policy_fingerprint(folder)
+    path = cache / f"{Path(folder).name}.json"
+    if path.exists():
+        saved = json.loads(path.read_text())
+        if saved.get("policy_sha256") == fingerprint and saved.get("code") == ZERO_SHOT_CODE:
+            return saved["metrics"]
+    config = TransferConfig(**manifest["config"])
+    policy, manifest = TransferPolicy.load(folder)
+    space = gym_space(manifest["task"])
+    metrics = zero_shot_metrics(
+        config, manifest["observed"], policy.act, manifest["environments"]["testing"],
+        space.defaults(),
+    )  # fmt: skip
+    write_json(path, {"policy_sha256": fingerprint, "code": ZERO_SHOT_CODE, "metrics": metrics})
+    return metrics
+
+
+#: Names what the zero-shot test does; change it when that changes so cached tests rerun.
+ZERO_SHOT_CODE = "observed parameters clipped to their training ranges"
+
+
+def gym_space(task_id: str):
+    """The ParameterSpace of the transfer task `task_id`."""
+    import gymnasium as gym
+
+    import fallsafe.tasks  # noqa: F401 - registers the ids
+
+    env = gym.make(task_id).unwrapped
+    space = env.parameter_space()
+    env.close()
+    return space
+
+
 def policy_device(manifest: dict) -> dict:
     """The task options a policy was trained with (its device: torque limit and the like),
     less the training pushes, which the region sets itself."""
@@ -141,9 +183,10 @@ def people_regions(
     from fallsafe.evaluate import RegionConfig
 
     def area(controller: str, observed: list[str], k: int, name: str, device: dict) -> float:
+        clip = {"clip_observed": True} if observed else {}  # named: a region cache key
         config = RegionConfig(
             **REGION, controller=controller, trials=trials,
-            task_kwargs={**device, "observed": observed, "params": people[k]},
+            task_kwargs={**device, "observed": observed, **clip, "params": people[k]},
         )  # fmt: skip
         return cached_region(config, cache / f"{name}-person{k}.json")["area_N2"]
 
@@ -260,6 +303,7 @@ def main() -> None:
     steps = args.steps or BUDGET[args.task]
     overrides = run_settings(parser, args.set)
     args.root.mkdir(parents=True, exist_ok=True)
+    args.results.mkdir(parents=True, exist_ok=True)
     if args.ablation_seeds is not None and not 1 <= args.ablation_seeds <= args.seeds:
         parser.error(f"--ablation-seeds must be between 1 and --seeds ({args.seeds})")
     seeds = range(args.ablation_seeds or args.seeds)
@@ -298,6 +342,9 @@ def main() -> None:
             raise SystemExit(f"run {row['run']} {row['status']} (see {row['folder']}/train.log)")
         manifest = json.loads((Path(row["folder"]) / "manifest.json").read_text())
         manifest["curve"] = json.loads((Path(row["folder"]) / "curve.json").read_text())
+        manifest["metrics"].update(
+            cached_zero_shot(row["folder"], manifest, sweep_root / "zero-shot")
+        )
         manifests.append(manifest)
         key = own["method"] + (f" {label}" if label else "")
         (labelled_folders if label else folders).setdefault(key, []).append(row["folder"])

@@ -79,6 +79,18 @@ def test_space_ranges_sampling_and_normalised_view():
     assert space.subset(observable=False) == ["joint_damping"]
 
 
+def test_normalise_clips_values_beyond_the_training_ranges_to_their_edges():
+    space = ParameterSpace(
+        train={"joint_damping": (0.3, 0.6), "mass_scale": (0.8, 1.2)},
+        test={"joint_damping": (0.5, 0.8), "mass_scale": (1.1, 1.5)},
+    )
+    beyond = {"joint_damping": 0.75, "mass_scale": 1.0}
+    np.testing.assert_allclose(space.normalise(beyond), [2.0, 0.0])
+    np.testing.assert_allclose(space.normalise(beyond, clip=True), [1.0, 0.0])
+    np.testing.assert_allclose(space.normalise({"joint_damping": 0.0, "mass_scale": 1.1},
+                                               clip=True), [-1.0, 0.5])  # fmt: skip
+
+
 def test_stages():
     stages = params.split_by_stage({"length_scale": 1.1, "pd_kp": 50.0, "sensor_delay": 0.01})
     assert stages[Stage.BUILD] == {"length_scale": 1.1}

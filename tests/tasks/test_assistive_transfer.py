@@ -25,6 +25,10 @@ def test_the_device_state_is_17_numbers_then_the_observed_parameters(env):
     quat = imu_reading(env.model, env.data, exo.IMU_SITE)["orientation"]
     assert obs[3:6] == pytest.approx(roll_pitch_yaw(quat), abs=1e-6)
     np.testing.assert_allclose(obs[17:], env.space.normalise(env.space.complete(person), MU))
+    # a testing person heavier than anyone in training is told the heaviest training mass
+    heavy = {**person, "mass": 90.0}
+    obs, _ = env.reset(seed=0, options={"params": heavy})
+    assert obs[17] == 1.0 and env.space.normalise(heavy, ["mass"])[0] > 1.5
 
 
 def test_training_and_testing_people_lie_in_their_ranges():

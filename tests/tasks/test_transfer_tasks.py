@@ -237,10 +237,26 @@ def test_observe_params_appends_normalised_parameters():
     mu, nu = env.observable_vector(), env.hidden_vector()
     np.testing.assert_allclose(mu, [1.0, -1.0, 0.0])  # thigh, foot, shin (train range)
     np.testing.assert_allclose(nu, [0.0, 0.0, -1.4])
-    np.testing.assert_array_equal(obs[11:], np.concatenate([mu, nu]))
+    np.testing.assert_array_equal(obs[11:], np.clip(np.concatenate([mu, nu]), -1.0, 1.0))
     plain = _make("fallsafe/Hopper-v0", params=values)
     np.testing.assert_array_equal(obs[:11], plain.reset(seed=0)[0])
     assert _make("fallsafe/Hopper-v0").observation_space.shape == (11,)
+
+
+def test_observed_values_beyond_training_are_told_as_the_training_edge():
+    # the universal policy's nu in a testing environment: friction far beyond training
+    values = {"slider_friction": 15.0, "hinge_damping": 0.1, "pole_mass": 5.0}
+    clipped = _make("fallsafe/Cartpole-v0", observe_params=True, observe_hidden=True)
+    raw = _make("fallsafe/Cartpole-v0", observe_params=True, observe_hidden=True,
+                clip_observed=False)  # fmt: skip
+    told, _ = clipped.reset(seed=0, options={"params": values})
+    as_is, _ = raw.reset(seed=0, options={"params": values})
+    np.testing.assert_array_equal(told[:4], as_is[:4])  # the state is the same
+    names = clipped.space.subset(True) + clipped.space.subset(False)
+    slider, damping = names.index("slider_friction"), names.index("hinge_damping")
+    assert as_is[4 + slider] == pytest.approx(5.0) and told[4 + slider] == 1.0
+    assert as_is[4 + damping] == pytest.approx(-1.8) and told[4 + damping] == -1.0
+    assert np.all(np.abs(told[4:]) <= 1.0)
 
 
 def test_sampling_is_seeded_and_within_ranges():
@@ -270,3 +286,21 @@ def test_make_and_check_env():
     assert env.spec.max_episode_steps == 1000 and not truncated
     clone = pickle.loads(pickle.dumps(_make("fallsafe/Hopper-v0", params={"thigh_mass": 5.0})))
     assert clone.params["thigh_mass"] == 5.0
+
+
+def test_the_swing_up_starts_hanging_and_its_pole_turns_over_the_top():
+    env = _make("fallsafe/CartpoleSwingUpTransfer-v0", params={"pole_length": 0.9})
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (5,) and obs[1] == pytest.approx(-1.0, abs=1e-3)  # cos theta: down
+    assert not env.model.jnt_limited[env.model.joint("hinge").id]
+    for t in range(200):  # pump: push one way, then the other
+        force = 3.0 if (t // 10) % 2 == 0 else -3.0
+        obs, reward, terminated, _, _ = env.step(np.array([force]))
+        upright = 0.5 * (1 + obs[1]) * (1 - obs[0] ** 2 / 4) * (1 + np.exp(-(obs[4] ** 2) / 10)) / 2
+        assert not terminated and reward == pytest.approx(upright - 0.001 * (force / 3) ** 2)
+    assert abs(env.data.qpos[1]) > 2 * np.pi  # it went over the top, which balancing forbids
+    # the rebuilt model of another pole keeps the hinge free, and the same parameters
+    env.set_params({"pole_length": 0.4, "pole_mass": 3.0})
+    assert not env.model.jnt_limited[env.model.joint("hinge").id]
+    assert env.model.body("pole").mass[0] == pytest.approx(3.0)
+    assert SPACES["fallsafe/Cartpole-v0"].train == env.parameter_space().train

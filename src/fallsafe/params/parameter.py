@@ -168,14 +168,19 @@ class ParameterSpace:
     def defaults(self) -> dict[str, float]:
         return {p.name: p.default for p in self.parameters}
 
-    def normalise(self, values: Mapping[str, float], names: Sequence[str] | None = None):
+    def normalise(
+        self, values: Mapping[str, float], names: Sequence[str] | None = None, clip: bool = False
+    ) -> np.ndarray:
+        """`values` of `names` (default all) mapped so each training range is [-1, 1];
+        `clip`: values beyond a training range give its edge, -1 or 1 (a policy input it
+        learnt, for a value it never saw)."""
         names = self.names if names is None else list(names)
         out = np.empty(len(names))
         for i, n in enumerate(names):
             r = self.train[n]
             half = (r.high - r.low) / 2 or 1.0
             out[i] = (values[n] - (r.low + r.high) / 2) / half
-        return out
+        return np.clip(out, -1.0, 1.0) if clip else out
 
     def denormalise(self, vector: np.ndarray, names: Sequence[str] | None = None):
         names = self.names if names is None else list(names)

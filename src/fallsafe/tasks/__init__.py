@@ -5,6 +5,7 @@ from gymnasium.envs.registration import register, registry
 COMAN_STAND = "fallsafe/ComanStand-v0"
 COMAN_BALANCE = "fallsafe/ComanBalance-v0"
 CARTPOLE = "fallsafe/Cartpole-v0"
+CARTPOLE_SWINGUP_TRANSFER = "fallsafe/CartpoleSwingUpTransfer-v0"
 HOPPER = "fallsafe/Hopper-v0"
 WALKER2D = "fallsafe/Walker2d-v0"
 HUMAN_WALK = "fallsafe/HumanWalk-v0"
@@ -67,6 +68,7 @@ for _id, _entry, _steps, _kwargs in (
 # Chapter 5's transfer tasks: gymnasium's own episode lengths (their v5 ids use 1000 steps).
 for _id, _entry in (
     (CARTPOLE, "Cartpole"),
+    (CARTPOLE_SWINGUP_TRANSFER, "CartpoleSwingUp"),
     (HOPPER, "Hopper"),
     (WALKER2D, "Walker2d"),
 ):
@@ -85,6 +87,7 @@ __all__ = [
     "WALKER_GETUP",
     "WALKER_PUSHED",
     "CARTPOLE",
+    "CARTPOLE_SWINGUP_TRANSFER",
     "COMAN_BALANCE",
     "COMAN_STAND",
     "HOPPER",

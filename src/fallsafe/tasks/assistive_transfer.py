@@ -13,7 +13,9 @@ It is `AssistedWalk` with chapter 5's design and the people as its parameters:
 - Observation: the device's 17-number state (`sensors='state'`, 3D device): angular
   velocity, orientation (roll, pitch, yaw), linear acceleration, four hip angles and
   four hip velocities, `sensor_delay` late; then the parameters `observed` (normalised
-  so that their training range is [-1, 1]) for the policies that are given them.
+  so that their training range is [-1, 1], and clipped to it) for the policies that are
+  given them. The testing people's mass and leg length reach beyond training; a policy
+  is told the nearest value it learnt on.
 - Action: 4 hip torques (flexion and adduction per side); reward R_exo (AssistedWalk's).
 - Episodes: one 50 ms pelvis push per episode from any direction, 0-`push_max` N; the
   device acts from the push (`switch='push'`) and the steps before it are skipped
@@ -44,6 +46,7 @@ class AssistiveTransfer(AssistedWalk):
     def __init__(
         self,
         observed: Sequence[str] | None = None,
+        clip_observed: bool = True,
         human_policy: str | Path | None = None,
         actuation: str = "3d",
         sensors: str = "state",
@@ -53,7 +56,9 @@ class AssistiveTransfer(AssistedWalk):
         episode_seconds: float = 8.0,
         **kwargs: Any,
     ):
-        """`observed`: parameters appended to the observation, in that order.
+        """`observed`: parameters appended to the observation, in that order;
+        `clip_observed`: a person's value beyond its training range appended as the
+        range's edge (False: as it is; a network's inputs beyond training extrapolate).
         `human_policy`: the walking policy (default: the shipped `walking/people`). The
         rest go to `AssistedWalk` (human, torque_limit, sensor_delay, params, ...)."""
         if human_policy is None and kwargs.get("human") is None:
@@ -63,6 +68,7 @@ class AssistiveTransfer(AssistedWalk):
         space = self.parameter_space()
         self._observed = [space.get(name).name for name in observed or []]
         self._param_obs = np.zeros(len(self._observed))
+        self._clip_observed = clip_observed
         self._restored = False
         super().__init__(
             actuation=actuation,
@@ -108,7 +114,9 @@ class AssistiveTransfer(AssistedWalk):
 
     def set_params(self, values: Mapping[str, float]) -> None:
         super().set_params(values)
-        self._param_obs = self.space.normalise(self.space.complete(values), self._observed)
+        self._param_obs = self.space.normalise(
+            self.space.complete(values), self._observed, self._clip_observed
+        )
 
     def restore_state(self, qpos: np.ndarray, qvel: np.ndarray, time: float = 0.0) -> np.ndarray:
         """Put the person in (qpos, qvel) at `time` (the gait's phase follows it) with the

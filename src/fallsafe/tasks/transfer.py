@@ -33,6 +33,10 @@ in testing. `ground_friction_scale` multiplies every geom's sliding friction: Mu
 the larger coefficient of the two geoms in contact, so scaling all of them scales every
 contact's (gymnasium gives feet 2.0 or 1.9, the floor 1.0 or 0.7) and 1.0 is gymnasium's.
 
+Parameters appended to the observation are normalised so that their training range is
+[-1, 1] and clipped to it (`clip_observed`): the universal policy, told the hidden values,
+is told the nearest training value for a testing one.
+
 These Parameters stay out of the global `fallsafe.params.REGISTRY`: their selectors name
 bodies of gymnasium's models only, and the registry is for parameters any fallsafe body
 understands (tests/params applies every registered default to a Coman).
@@ -124,6 +128,9 @@ class TransferEnv:
     definition: ClassVar[Callable[[], tuple[list[Parameter], dict, dict]]]
     #: edits gymnasium's spec for build-stage values
     edit_spec: ClassVar[Callable[[mujoco.MjSpec, Mapping[str, float]], None]]
+    #: whether edit_spec changes gymnasium's model at the defaults too (it is then built
+    #: through edit_spec from the start)
+    edits_defaults: ClassVar[bool] = False
 
     def __init__(
         self,
@@ -131,10 +138,14 @@ class TransferEnv:
         observe_params: bool = False,
         observe_hidden: bool = False,
         observed: Sequence[str] | None = None,
+        clip_observed: bool = True,
         **kwargs: Any,
     ) -> None:
         """`observed` names the parameters appended to the observation, in that order,
-        instead of the flags (an ablation that splits them into observed and not)."""
+        instead of the flags (an ablation that splits them into observed and not).
+        `clip_observed`: an appended value beyond its training range is given as that
+        range's edge (a network's inputs beyond what it learnt on are extrapolation);
+        False appends it as it is."""
         super().__init__(**kwargs)
         # Pickle (and copy) with this class's arguments, not the parent's positional ones.
         utils.EzPickle.__init__(
@@ -143,8 +154,10 @@ class TransferEnv:
             observe_params=observe_params,
             observe_hidden=observe_hidden,
             observed=observed,
+            clip_observed=clip_observed,
             **kwargs,
         )
+        self._clip_observed = clip_observed
         self.space = self.parameter_space()
         self._stage = {p.name: p.target.stage for p in self.space.parameters}
         self._observed = (self.space.subset(True) if observe_params else []) + (
@@ -155,7 +168,9 @@ class TransferEnv:
         base = self.observation_space.shape[0]
         self.observation_space = Box(-np.inf, np.inf, (base + len(self._observed),), np.float64)
         self._nominal = copy.deepcopy(self.model)
-        self._build_values = self._of_stage(self.space.defaults(), Stage.BUILD)
+        self._build_values = (
+            {} if self.edits_defaults else self._of_stage(self.space.defaults(), Stage.BUILD)
+        )
         self._delay_steps = 0
         self._history: deque[np.ndarray] = deque()
         self.set_params(params or {})
@@ -182,7 +197,7 @@ class TransferEnv:
         self._delay_steps = int(round(delay / self.dt))
         self._history = deque(self._history, maxlen=self._delay_steps + 1)
         self._params = values
-        self._param_obs = self.space.normalise(values, self._observed)
+        self._param_obs = self.space.normalise(values, self._observed, self._clip_observed)
 
     def _rebuild(self, build: Mapping[str, float]) -> None:
         spec = mujoco.MjSpec.from_file(self.fullpath)
@@ -295,6 +310,58 @@ class Cartpole(TransferEnv, InvertedPendulumEnv):
     @staticmethod
     def edit_spec(spec: mujoco.MjSpec, build: Mapping[str, float]) -> None:
         _scale_pole(spec, build["pole_length"])
+
+
+class _HangingPendulum(InvertedPendulumEnv):
+    """Gymnasium's cart-pole as a swing-up (`CartpoleSwingUp` says what changes)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.observation_space = Box(-np.inf, np.inf, (5,), np.float64)
+
+    def _get_obs(self) -> np.ndarray:
+        (x, theta), (xdot, thetadot) = self.data.qpos, self.data.qvel
+        return np.array([x, np.cos(theta), np.sin(theta), xdot, thetadot])
+
+    def reset_model(self) -> np.ndarray:
+        noise = self._reset_noise_scale
+        qpos = self.init_qpos + self.np_random.uniform(-noise, noise, self.model.nq)
+        qpos[1] += np.pi
+        qvel = self.init_qvel + self.np_random.uniform(-noise, noise, self.model.nv)
+        self.set_state(qpos, qvel)
+        return self._get_obs()
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        self.do_simulation(action, self.frame_skip)
+        obs = self._get_obs()
+        x, spin = float(obs[0]), float(obs[4])
+        effort = float(np.asarray(action).ravel()[0]) / 3.0
+        steady = 0.5 * (1.0 + np.exp(-0.1 * spin * spin))
+        reward = 0.5 * (1.0 + obs[1]) * (1.0 - 0.25 * x * x) * steady - 0.001 * effort**2
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(reward), bool(not np.isfinite(obs).all()), False, {}
+
+
+class CartpoleSwingUp(TransferEnv, _HangingPendulum):
+    """Gymnasium's `InvertedPendulum-v5` as a swing-up, with the cart-pole's parameters
+    and ranges. Unlike balancing, the best action depends on them: the energy a swing must
+    reach and the force that catches the pole at the top follow from the pole's length
+    and the masses.
+
+    The pole starts hanging and its hinge turns freely. Observation: x, cos(theta),
+    sin(theta), xdot, thetadot (theta 0 upright). Reward per step: (1 + cos theta) / 2
+    (1 - x^2 / 4) (1 + exp(-thetadot^2 / 10)) / 2 - 0.001 (a / 3)^2, in [0, 1] but for
+    the effort: 0.75 of it at the rail's ends (+-1 m), and about half for a pole that
+    spins round (a swing-up's easy optimum). No fall ends an episode."""
+
+    definition = staticmethod(Cartpole.definition)
+    edits_defaults = True
+
+    @staticmethod
+    def edit_spec(spec: mujoco.MjSpec, build: Mapping[str, float]) -> None:
+        _scale_pole(spec, build["pole_length"])
+        spec.joint("hinge").limited = mujoco.mjtLimited.mjLIMITED_FALSE
 
 
 class Hopper(TransferEnv, HopperEnv):

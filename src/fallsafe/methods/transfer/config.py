@@ -11,6 +11,7 @@ from fallsafe.tasks import (
     ALIENGO_WALK,
     ASSISTIVE_TRANSFER,
     CARTPOLE,
+    CARTPOLE_SWINGUP_TRANSFER,
     HOPPER,
     QUADRUPED_IN_PLACE,
     QUADRUPED_WALK,
@@ -19,6 +20,7 @@ from fallsafe.tasks import (
 
 TASKS = {
     "cartpole": CARTPOLE,
+    "cartpole-swingup": CARTPOLE_SWINGUP_TRANSFER,
     "hopper": HOPPER,
     "walker2d": WALKER2D,
     "quadruped-in-place": QUADRUPED_IN_PLACE,
@@ -29,6 +31,7 @@ TASKS = {
 # The thesis's table: policy network and the projected error's size, per task.
 NETWORK = {
     "cartpole": [32, 16],
+    "cartpole-swingup": [64, 64],
     "hopper": [32, 16],
     "walker2d": [64, 32],
     "quadruped-in-place": [64, 64, 64],
@@ -38,6 +41,7 @@ NETWORK = {
 }
 ERROR_SIZE = {
     "cartpole": 2,
+    "cartpole-swingup": 2,
     "hopper": 4,
     "walker2d": 5,
     "quadruped-in-place": 6,
@@ -52,6 +56,7 @@ ERROR_SIZE = {
 # the recovery policy's own default.
 INIT_LOG_STD = {
     "cartpole": 0.0,
+    "cartpole-swingup": 0.0,
     "hopper": 0.0,
     "walker2d": 0.0,
     "quadruped-in-place": -1.6,
@@ -62,6 +67,7 @@ INIT_LOG_STD = {
 # Default budgets on 2 cores (environment steps per method, EAP's error samples included).
 BUDGET = {
     "cartpole": 200_000,
+    "cartpole-swingup": 500_000,
     "hopper": 1_000_000,
     "walker2d": 1_000_000,
     "quadruped-in-place": 1_000_000,
@@ -73,6 +79,7 @@ BUDGET = {
 # (10 in D, 5 testing); for the simulated robots, whose environments are cheap, 50.
 ENVIRONMENTS = {
     "cartpole": (20, 10, 20),
+    "cartpole-swingup": (20, 10, 20),
     "hopper": (20, 10, 20),
     "walker2d": (20, 10, 20),
     "quadruped-in-place": (20, 10, 20),
@@ -85,6 +92,7 @@ ENVIRONMENTS = {
 # testing environments stands in (see fallsafe.methods.transfer.evaluate).
 MAX_RETURN = {
     "cartpole": 1000.0,
+    "cartpole-swingup": None,
     "hopper": None,
     "walker2d": None,
     "quadruped-in-place": None,
@@ -101,6 +109,7 @@ class TransferConfig(BaseModel):
 
     task: Literal[
         "cartpole",
+        "cartpole-swingup",
         "hopper",
         "walker2d",
         "quadruped-in-place",
@@ -109,8 +118,8 @@ class TransferConfig(BaseModel):
         "assistive",
     ] = Field(
         "cartpole",
-        description="cartpole, hopper, walker2d, quadruped-in-place or -walk (the A1), "
-        "quadruped (the Aliengo), assistive",
+        description="cartpole, cartpole-swingup, hopper, walker2d, quadruped-in-place or "
+        "-walk (the A1), quadruped (the Aliengo), assistive",
     )
     method: Literal["eap", "dr", "up"] = Field("eap", description="eap, dr or up")
     total_steps: int | None = Field(None, ge=1000, description="[per-task default]")

@@ -19,6 +19,7 @@ manifest.json.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -315,27 +316,13 @@ class TransferTraining(TrainingRun):
         c = self.config
         testing = self.environments.testing(c.test_envs)
         self.log(f"zero-shot test on {len(testing)} unseen environments ...")
-        act = self.controller().act
-        returns = evaluate_returns(
-            c.task_id, self.observed, act, testing, seed=c.seed, options=c.task_options
+        metrics = zero_shot_metrics(
+            c, self.observed, self.controller().act, testing, self.environments.space.defaults()
         )
-        nominal = evaluate_returns(
-            c.task_id, self.observed, act, [self.environments.space.defaults()], seed=c.seed,
-            options=c.task_options,
-        )  # fmt: skip
         save_model(self.model, self.out / "policy.zip")
         if c.method == "eap":
             self.error_fn.save(self.out / "error_function.pt")
-        maximum = MAX_RETURN[c.task]
-        metrics = {
-            "test_returns": returns,
-            "test_mean_return": float(np.mean(returns)),
-            "test_std_return": float(np.std(returns)),
-            "nominal_return": nominal[0],
-            "max_return": maximum,
-            "test_normalised_return": float(np.mean(returns) / maximum) if maximum else None,
-            "error_fits": self.error_fits,
-        }
+        metrics["error_fits"] = self.error_fits
         return self.write_results(
             f"zero-shot transfer: {c.task}, {c.method}",
             task=c.task_id,
@@ -355,3 +342,30 @@ class TransferTraining(TrainingRun):
             observed=self.observed,
             metrics=metrics,
         )
+
+
+def zero_shot_metrics(
+    config: TransferConfig,
+    observed: list[str],
+    act: Callable[[np.ndarray], np.ndarray],
+    testing: list[dict[str, float]],
+    nominal: dict[str, float],
+) -> dict[str, Any]:
+    """A policy's zero-shot test: one deterministic episode in each of the `testing`
+    environments and one in the `nominal` one, under the run's task options; their
+    returns, and the mean over the task's maximum return where it has one."""
+    returns = evaluate_returns(
+        config.task_id, observed, act, testing, seed=config.seed, options=config.task_options
+    )
+    nominal_return = evaluate_returns(
+        config.task_id, observed, act, [nominal], seed=config.seed, options=config.task_options
+    )[0]
+    maximum = MAX_RETURN[config.task]
+    return {
+        "test_returns": returns,
+        "test_mean_return": float(np.mean(returns)),
+        "test_std_return": float(np.std(returns)),
+        "nominal_return": nominal_return,
+        "max_return": maximum,
+        "test_normalised_return": float(np.mean(returns) / maximum) if maximum else None,
+    }
