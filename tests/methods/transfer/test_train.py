@@ -25,8 +25,10 @@ def test_the_device_study_defaults_to_the_theses_15_people_and_settings_override
 
 
 @pytest.mark.slow
-def test_dr_training_beats_the_untrained_policy_on_the_same_environments(tmp_path):
-    run = TransferTraining(_config(method="dr", total_steps=30_000), tmp_path, **QUIET)
+@pytest.mark.parametrize("task", ["cartpole", "cartpole-swingup"])
+def test_dr_training_beats_the_untrained_policy_on_the_same_environments(task, tmp_path):
+    config = _config(task=task, method="dr", total_steps=30_000)
+    run = TransferTraining(config, tmp_path, **QUIET)
     untrained = run.new_model(run.venv_for("learn"))
     testing = run.environments.testing(6)
     before = evaluate_returns(
