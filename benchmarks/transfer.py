@@ -130,7 +130,9 @@ def cached_zero_shot(folder: str, manifest: dict, cache: Path) -> dict:
     """The run's zero-shot test (`zero_shot_metrics`: its testing and nominal returns)
     measured by the current code on the manifest's testing environments, kept in `cache`
     under the policy's fingerprint (a trained policy is tested again when the way it is
-    tested changes, without training it again)."""
+    tested changes, without training it again). A policy given parameters is also tested
+    with them unclipped (`unclipped`: its test returns when told values beyond training as
+    they are)."""
     from fallsafe.files import write_json
     from fallsafe.methods.transfer.policy import TransferPolicy
     from fallsafe.methods.transfer.train import zero_shot_metrics
@@ -144,16 +146,20 @@ def cached_zero_shot(folder: str, manifest: dict, cache: Path) -> dict:
     config = TransferConfig(**manifest["config"])
     policy, manifest = TransferPolicy.load(folder)
     space = gym_space(manifest["task"])
-    metrics = zero_shot_metrics(
-        config, manifest["observed"], policy.act, manifest["environments"]["testing"],
-        space.defaults(),
-    )  # fmt: skip
+    testing = manifest["environments"]["testing"]
+    metrics = zero_shot_metrics(config, manifest["observed"], policy.act, testing, space.defaults())
+    if manifest["observed"] and config.task_options.get("clip_observed", True):
+        raw = config.model_copy(
+            update={"task_options": {**config.task_options, "clip_observed": False}}
+        )
+        unclipped = zero_shot_metrics(raw, manifest["observed"], policy.act, testing, {})
+        metrics["unclipped"] = {"test_returns": unclipped["test_returns"]}
     write_json(path, {"policy_sha256": fingerprint, "code": ZERO_SHOT_CODE, "metrics": metrics})
     return metrics
 
 
 #: Names what the zero-shot test does; change it when that changes so cached tests rerun.
-ZERO_SHOT_CODE = "observed parameters clipped to their training ranges"
+ZERO_SHOT_CODE = "observed parameters clipped to their training ranges, and unclipped"
 
 
 def gym_space(task_id: str):
@@ -183,7 +189,8 @@ def people_regions(
     from fallsafe.evaluate import RegionConfig
 
     def area(controller: str, observed: list[str], k: int, name: str, device: dict) -> float:
-        clip = {"clip_observed": True} if observed else {}  # named: a region cache key
+        # named even at its default: it is part of the region's cache key
+        clip = {"clip_observed": device.get("clip_observed", True)} if observed else {}
         config = RegionConfig(
             **REGION, controller=controller, trials=trials,
             task_kwargs={**device, "observed": observed, **clip, "params": people[k]},
@@ -380,7 +387,13 @@ def main() -> None:
     runs: dict[str, list[dict]] = {}
     for (label, own), m in zip(labelled, manifests, strict=True):
         runs.setdefault(own["method"] + (f" {label}" if label else ""), []).append(m)
-    best = max(max(m["metrics"]["test_returns"]) for ms in runs.values() for m in ms)
+
+    def returns(m: dict) -> list[float]:  # clipped and, where tested, unclipped
+        return m["metrics"]["test_returns"] + m["metrics"].get("unclipped", {}).get(
+            "test_returns", []
+        )
+
+    best = max(max(returns(m)) for ms in runs.values() for m in ms)
     testing = manifests[0]["environments"]["testing"]
     reference = reference_only(args.task, testing) if args.task in REFERENCE_TASKS else None
     if reference is not None:
@@ -397,6 +410,13 @@ def main() -> None:
             "steps": [m["steps"] for m in ms],
             "wall_time_s": [m["wall_time_s"] for m in ms],
         }
+        if all("unclipped" in m["metrics"] for m in ms):
+            raw = [float(np.mean(m["metrics"]["unclipped"]["test_returns"])) / maximum for m in ms]
+            table[key]["unclipped"] = {
+                "normalised_return_mean": float(np.mean(raw)),
+                "normalised_return_std": float(np.std(raw)),
+                "per_seed": raw,
+            }
     eap, dr, up = (table[k]["normalised_return_mean"] for k in ("eap", "dr", "up"))
     result = {
         "task": args.task,
