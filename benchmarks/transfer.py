@@ -126,7 +126,7 @@ def cached_region(config, path: Path) -> dict:
     return result
 
 
-def cached_zero_shot(folder: str, manifest: dict, cache: Path) -> dict:
+def cached_zero_shot(folder: str, cache: Path) -> dict:
     """The run's zero-shot test (`zero_shot_metrics`: its testing and nominal returns)
     measured by the current code on the manifest's testing environments, kept in `cache`
     under the policy's fingerprint (a trained policy is tested again when the way it is
@@ -135,6 +135,7 @@ def cached_zero_shot(folder: str, manifest: dict, cache: Path) -> dict:
     they are)."""
     from fallsafe.files import write_json
     from fallsafe.methods.transfer.policy import TransferPolicy
+    from fallsafe.methods.transfer.rollout import evaluate_returns
     from fallsafe.methods.transfer.train import zero_shot_metrics
 
     fingerprint = policy_fingerprint(folder)
@@ -143,17 +144,18 @@ def cached_zero_shot(folder: str, manifest: dict, cache: Path) -> dict:
         saved = json.loads(path.read_text())
         if saved.get("policy_sha256") == fingerprint and saved.get("code") == ZERO_SHOT_CODE:
             return saved["metrics"]
-    config = TransferConfig(**manifest["config"])
     policy, manifest = TransferPolicy.load(folder)
-    space = gym_space(manifest["task"])
-    testing = manifest["environments"]["testing"]
-    metrics = zero_shot_metrics(config, manifest["observed"], policy.act, testing, space.defaults())
-    if manifest["observed"] and config.task_options.get("clip_observed", True):
-        raw = config.model_copy(
-            update={"task_options": {**config.task_options, "clip_observed": False}}
+    config = TransferConfig(**manifest["config"])
+    observed, testing = manifest["observed"], manifest["environments"]["testing"]
+    nominal = gym_space(manifest["task"]).defaults()
+    metrics = zero_shot_metrics(config, observed, policy.act, testing, nominal)
+    if observed and config.task_options.get("clip_observed", True):
+        # the nominal values lie inside every training range: only the testing ones change
+        raw = {**config.task_options, "clip_observed": False}
+        returns = evaluate_returns(
+            config.task_id, observed, policy.act, testing, seed=config.seed, options=raw
         )
-        unclipped = zero_shot_metrics(raw, manifest["observed"], policy.act, testing, {})
-        metrics["unclipped"] = {"test_returns": unclipped["test_returns"]}
+        metrics["unclipped"] = {"test_returns": returns}
     write_json(path, {"policy_sha256": fingerprint, "code": ZERO_SHOT_CODE, "metrics": metrics})
     return metrics
 
@@ -349,9 +351,7 @@ def main() -> None:
             raise SystemExit(f"run {row['run']} {row['status']} (see {row['folder']}/train.log)")
         manifest = json.loads((Path(row["folder"]) / "manifest.json").read_text())
         manifest["curve"] = json.loads((Path(row["folder"]) / "curve.json").read_text())
-        manifest["metrics"].update(
-            cached_zero_shot(row["folder"], manifest, sweep_root / "zero-shot")
-        )
+        manifest["metrics"].update(cached_zero_shot(row["folder"], sweep_root / "zero-shot"))
         manifests.append(manifest)
         key = own["method"] + (f" {label}" if label else "")
         (labelled_folders if label else folders).setdefault(key, []).append(row["folder"])
