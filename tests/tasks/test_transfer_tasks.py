@@ -115,8 +115,8 @@ def test_each_parameter_changes_the_trajectory(task, name, nominal_rollouts):
 @pytest.mark.parametrize("task", TASKS)
 def test_hidden_testing_ranges_lie_outside_training_ranges(task):
     space = SPACES[task]
-    beyond = space.names if "Cartpole" in task else space.subset(observable=False)
-    for name in beyond:  # the cart-pole's observable ones too, as in the thesis's tables
+    beyond = space.names if "Walker" not in task else space.subset(observable=False)
+    for name in beyond:  # the observable ones too, as in the thesis's tables
         train, test = space.train[name], space.test[name]
         assert test.high < train.low or test.low > train.high, name
     for name in space.names:

@@ -3,9 +3,9 @@
 Gymnasium's MuJoCo Cartpole (`InvertedPendulum-v5`), `Hopper-v5` and `Walker2d-v5`, same
 state, action and reward, whose dynamics parameters are set per episode: observable ones
 (mu, which a policy may be given) and hidden ones (nu, which it may not). Testing ranges of
-the hidden parameters lie outside their training ranges; so do the cart-pole's observable
-ones (as in the thesis's tables), while the hopper's and walker's test on their training
-ranges. Masses in kg, lengths in m (nominal values from gymnasium's XML):
+the hidden parameters lie outside their training ranges; so do the cart-pole's and the
+hopper's observable ones (as in the thesis's tables), while the walker's test on their
+training ranges. Masses in kg, lengths in m (nominal values from gymnasium's XML):
 
 | task     | parameter             | mu/nu | nominal  | train          | test           |
 |----------|-----------------------|-------|----------|----------------|----------------|
@@ -15,9 +15,9 @@ ranges. Masses in kg, lengths in m (nominal values from gymnasium's XML):
 |          | hinge_damping (N m s) | nu    | 1.0      | 0.5 - 1.5      | 0.0 - 0.3      |
 |          | hinge_friction (N m)  | nu    | 0.0      | 0.1 - 0.3      | 0.0 - 0.05     |
 |          | slider_friction (N)   | nu    | 0.0      | 0.0 - 5.0      | 10.0 - 20.0    |
-| Hopper   | thigh_mass (kg)       | mu    | 4.058    | 2.0 - 6.0      | 2.0 - 6.0      |
-|          | foot_mass (kg)        | mu    | 5.316    | 2.5 - 8.0      | 2.5 - 8.0      |
-|          | shin_length (m)       | mu    | 0.5      | 0.35 - 0.65    | 0.35 - 0.65    |
+| Hopper   | thigh_mass (kg)       | mu    | 4.058    | 2.0 - 6.0      | 6.5 - 8.0      |
+|          | foot_mass (kg)        | mu    | 5.316    | 2.5 - 8.0      | 8.5 - 10.0     |
+|          | shin_length (m)       | mu    | 0.5      | 0.35 - 0.65    | 0.7 - 0.8      |
 |          | knee_damping (N m s)  | nu    | 1.0      | 0.5 - 1.5      | 2.0 - 3.0      |
 |          | ankle_damping (N m s) | nu    | 1.0      | 0.5 - 1.5      | 2.0 - 3.0      |
 |          | ground_friction_scale | nu    | 1.0      | 0.5 - 1.5      | 0.2 - 0.4      |
@@ -391,7 +391,10 @@ class Hopper(TransferEnv, HopperEnv):
             "ankle_damping": (0.5, 1.5),
             "ground_friction_scale": (0.5, 1.5),
         }
-        test = {**train, "knee_damping": (2.0, 3.0), "ankle_damping": (2.0, 3.0)}
+        # every testing range beyond training, as in the thesis's tables: a heavier leg
+        # with a longer shin, stiffer joints, a slipperier ground
+        test = {"thigh_mass": (6.5, 8.0), "foot_mass": (8.5, 10.0), "shin_length": (0.7, 0.8)}
+        test |= {"knee_damping": (2.0, 3.0), "ankle_damping": (2.0, 3.0)}
         test["ground_friction_scale"] = (0.2, 0.4)
         return parameters, train, test
 
