@@ -189,6 +189,12 @@ def test_observation_delay_returns_the_observation_from_k_steps_ago():
     np.testing.assert_array_equal(b["obs"][k:], a["obs"][:-k])
     for t in range(k):  # before k steps have passed, the reset observation
         np.testing.assert_array_equal(b["obs"][t], a["obs"][0])
+    # Each call returns an array of its own: changing one leaves the buffer as it was.
+    first, _ = delayed.reset(seed=1)
+    second = delayed.step(actions[0])[0]
+    assert not np.shares_memory(first, second)
+    first[:] = np.nan
+    assert np.isfinite(delayed.step(actions[1])[0]).all()
     # Reset-safe: a new episode never returns the last one's observations.
     again = _rollout(delayed, actions, seed=5)
     fresh = _rollout(plain, actions, seed=5)

@@ -252,7 +252,7 @@ class TransferEnv:
         if self._delay_steps:
             # The buffer holds the last k+1 observations; the oldest is k steps old.
             self._history.append(obs)
-            obs = self._history[0]
+            obs = self._history[0].copy()  # the buffer's own array stays out of users' hands
         return np.concatenate((obs, self._param_obs)) if self._observed else obs
 
     def reset(
