@@ -21,12 +21,17 @@ TASKS = {
 OBSERVABLE = {
     "fallsafe/Cartpole-v0": {"pole_length", "pole_mass", "cart_mass"},
     "fallsafe/Hopper-v0": {"thigh_mass", "foot_mass", "shin_length"},
-    "fallsafe/Walker2d-v0": {"thigh_mass", "foot_mass", "torso_mass", "shin_length"},
+    "fallsafe/Walker2d-v0": {
+        "right_thigh_mass", "left_thigh_mass", "right_foot_mass", "left_foot_mass",
+        "torso_mass", "shin_length",
+    },  # fmt: skip
 }
 HIDDEN = {
     "fallsafe/Cartpole-v0": {"hinge_damping", "hinge_friction", "slider_friction"},
     "fallsafe/Hopper-v0": {"knee_damping", "ankle_damping", "ground_friction_scale"},
-    "fallsafe/Walker2d-v0": {"ankle_damping", "obs_delay", "ground_friction_scale"},
+    "fallsafe/Walker2d-v0": {
+        "right_ankle_damping", "left_ankle_damping", "obs_delay", "ground_friction_scale",
+    },  # fmt: skip
 }
 SPACES = {
     "fallsafe/Cartpole-v0": Cartpole.parameter_space(),
@@ -115,8 +120,7 @@ def test_each_parameter_changes_the_trajectory(task, name, nominal_rollouts):
 @pytest.mark.parametrize("task", TASKS)
 def test_hidden_testing_ranges_lie_outside_training_ranges(task):
     space = SPACES[task]
-    beyond = space.names if "Walker" not in task else space.subset(observable=False)
-    for name in beyond:  # the observable ones too, as in the thesis's tables
+    for name in space.names:  # the observable ones too, as in the thesis's tables
         train, test = space.train[name], space.test[name]
         assert test.high < train.low or test.low > train.high, name
     for name in space.names:
@@ -177,6 +181,17 @@ def test_shin_length_changes_the_legs(task, legs):
     assert torso1 == pytest.approx(torso0 + 0.15) and z1 == pytest.approx(torso1)
     assert z0 == pytest.approx(torso0)
     assert env.init_qpos[1] == pytest.approx(torso1)
+
+
+def test_each_walker_leg_has_its_own_masses_and_ankle_damping():
+    env = _make("fallsafe/Walker2d-v0")
+    nominal = env.model.body("thigh_left").mass[0], env.model.dof_damping.copy()
+    env.set_params({"right_thigh_mass": 7.0, "right_ankle_damping": 2.0})
+    assert env.model.body("thigh").mass[0] == pytest.approx(7.0)
+    assert env.model.body("thigh_left").mass[0] == pytest.approx(nominal[0])
+    right, left = (env.model.joint(j).dofadr[0] for j in ("foot_joint", "foot_left_joint"))
+    assert env.model.dof_damping[right] == pytest.approx(2.0)
+    assert env.model.dof_damping[left] == pytest.approx(nominal[1][left])
 
 
 def test_observation_delay_returns_the_observation_from_k_steps_ago():

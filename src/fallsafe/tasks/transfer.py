@@ -2,10 +2,10 @@
 
 Gymnasium's MuJoCo Cartpole (`InvertedPendulum-v5`), `Hopper-v5` and `Walker2d-v5`, same
 state, action and reward, whose dynamics parameters are set per episode: observable ones
-(mu, which a policy may be given) and hidden ones (nu, which it may not). Testing ranges of
-the hidden parameters lie outside their training ranges; so do the cart-pole's and the
-hopper's observable ones (as in the thesis's tables), while the walker's test on their
-training ranges. Masses in kg, lengths in m (nominal values from gymnasium's XML):
+(mu, which a policy may be given) and hidden ones (nu, which it may not). As in the
+thesis's tables, every testing range, of mu and of nu, lies outside its training range.
+Masses in kg, lengths in m (nominal values from gymnasium's XML); the walker's <side> is
+right or left, each drawn on its own:
 
 | task     | parameter             | mu/nu | nominal  | train          | test           |
 |----------|-----------------------|-------|----------|----------------|----------------|
@@ -21,11 +21,11 @@ training ranges. Masses in kg, lengths in m (nominal values from gymnasium's XML
 |          | knee_damping (N m s)  | nu    | 1.0      | 0.5 - 1.5      | 2.0 - 3.0      |
 |          | ankle_damping (N m s) | nu    | 1.0      | 0.5 - 1.5      | 2.0 - 3.0      |
 |          | ground_friction_scale | nu    | 1.0      | 0.5 - 1.5      | 0.2 - 0.4      |
-| Walker2d | thigh_mass (kg, each) | mu    | 4.058    | 2.0 - 6.0      | 2.0 - 6.0      |
-|          | foot_mass (kg, each)  | mu    | 3.167    | 1.5 - 4.75     | 1.5 - 4.75     |
-|          | torso_mass (kg)       | mu    | 3.665    | 1.8 - 5.5      | 1.8 - 5.5      |
-|          | shin_length (m, both) | mu    | 0.5      | 0.35 - 0.65    | 0.35 - 0.65    |
-|          | ankle_damping (both)  | nu    | 0.1      | 0.05 - 1.0     | 1.5 - 3.0      |
+| Walker2d | <side>_thigh_mass (2) | mu    | 4.058    | 2.0 - 6.0      | 6.5 - 8.0      |
+|          | <side>_foot_mass (2)  | mu    | 3.167    | 1.5 - 4.75     | 5.0 - 6.0      |
+|          | torso_mass (kg)       | mu    | 3.665    | 1.8 - 5.5      | 6.0 - 7.5      |
+|          | shin_length (m, both) | mu    | 0.5      | 0.35 - 0.65    | 0.7 - 0.8      |
+|          | <side>_ankle_damping  | nu    | 0.1      | 0.05 - 1.0     | 1.5 - 3.0      |
 |          | obs_delay (s)         | nu    | 0.0      | 0.0 - 0.02     | 0.03 - 0.05    |
 |          | ground_friction_scale | nu    | 1.0      | 0.5 - 1.5      | 0.2 - 0.4      |
 
@@ -404,31 +404,38 @@ class Hopper(TransferEnv, HopperEnv):
 
 
 class Walker2d(TransferEnv, Walker2dEnv):
-    """Gymnasium's `Walker2d-v5`; thigh, foot and shin parameters act on both legs."""
+    """Gymnasium's `Walker2d-v5`. Each leg's thigh and foot masses and ankle damping are
+    drawn on their own, as in the thesis (6 observable and 4 hidden numbers); one shin
+    length serves both legs, so a walker's legs stay the same length."""
 
     @staticmethod
     def definition():
-        feet = ["foot_joint", "foot_left_joint"]
         parameters = [
-            _mass(_WALKER, "thigh_mass", ("thigh", "thigh_left")),
-            _mass(_WALKER, "foot_mass", ("foot", "foot_left")),
+            _mass(_WALKER, "right_thigh_mass", ("thigh",)),
+            _mass(_WALKER, "left_thigh_mass", ("thigh_left",)),
+            _mass(_WALKER, "right_foot_mass", ("foot",)),
+            _mass(_WALKER, "left_foot_mass", ("foot_left",)),
             _mass(_WALKER, "torso_mass", ("torso",)),
             _SHIN,
-            _hidden("ankle_damping", Target.JOINT_DAMPING, 0.1, "N m s/rad", (0, 20), feet),
-            _hidden("obs_delay", Target.SENSOR_DELAY, 0.0, "s", (0.0, 0.2)),
-            _GROUND,
         ]
-        train = {
-            "thigh_mass": (2.0, 6.0),
-            "foot_mass": (1.5, 4.75),
-            "torso_mass": (1.8, 5.5),
-            "shin_length": (0.35, 0.65),
-            "ankle_damping": (0.05, 1.0),
-            "obs_delay": (0.0, 0.02),
-            "ground_friction_scale": (0.5, 1.5),
-        }
-        test = {**train, "ankle_damping": (1.5, 3.0), "obs_delay": (0.03, 0.05)}
-        test["ground_friction_scale"] = (0.2, 0.4)
+        for side, joint in (("right", "foot_joint"), ("left", "foot_left_joint")):
+            parameters.append(
+                _hidden(f"{side}_ankle_damping", Target.JOINT_DAMPING, 0.1, "N m s/rad",
+                        (0, 20), [joint])
+            )  # fmt: skip
+        parameters += [_hidden("obs_delay", Target.SENSOR_DELAY, 0.0, "s", (0.0, 0.2)), _GROUND]
+        train = {"torso_mass": (1.8, 5.5), "shin_length": (0.35, 0.65)}
+        for side in ("right", "left"):
+            train |= {f"{side}_thigh_mass": (2.0, 6.0), f"{side}_foot_mass": (1.5, 4.75)}
+            train[f"{side}_ankle_damping"] = (0.05, 1.0)
+        train |= {"obs_delay": (0.0, 0.02), "ground_friction_scale": (0.5, 1.5)}
+        # every testing range beyond training, as in the thesis's tables: heavier links, a
+        # longer shin, stiffer ankles, a later sensing, a slipperier ground
+        test = {"torso_mass": (6.0, 7.5), "shin_length": (0.7, 0.8)}
+        for side in ("right", "left"):
+            test |= {f"{side}_thigh_mass": (6.5, 8.0), f"{side}_foot_mass": (5.0, 6.0)}
+            test[f"{side}_ankle_damping"] = (1.5, 3.0)
+        test |= {"obs_delay": (0.03, 0.05), "ground_friction_scale": (0.2, 0.4)}
         return parameters, train, test
 
     @staticmethod
