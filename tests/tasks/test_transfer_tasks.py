@@ -21,17 +21,14 @@ TASKS = {
 OBSERVABLE = {
     "fallsafe/Cartpole-v0": {"pole_length", "pole_mass", "cart_mass"},
     "fallsafe/Hopper-v0": {"thigh_mass", "foot_mass", "shin_length"},
-    "fallsafe/Walker2d-v0": {
-        "right_thigh_mass", "left_thigh_mass", "right_foot_mass", "left_foot_mass",
-        "torso_mass", "shin_length",
-    },  # fmt: skip
+    "fallsafe/Walker2d-v0": {"torso_mass", "shin_length"}
+    | {f"{side}_{mass}_mass" for side in ("right", "left") for mass in ("thigh", "foot")},
 }
 HIDDEN = {
     "fallsafe/Cartpole-v0": {"hinge_damping", "hinge_friction", "slider_friction"},
     "fallsafe/Hopper-v0": {"knee_damping", "ankle_damping", "ground_friction_scale"},
-    "fallsafe/Walker2d-v0": {
-        "right_ankle_damping", "left_ankle_damping", "obs_delay", "ground_friction_scale",
-    },  # fmt: skip
+    "fallsafe/Walker2d-v0": {"obs_delay", "ground_friction_scale"}
+    | {f"{side}_ankle_damping" for side in ("right", "left")},
 }
 SPACES = {
     "fallsafe/Cartpole-v0": Cartpole.parameter_space(),
