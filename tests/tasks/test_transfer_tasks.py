@@ -115,9 +115,9 @@ def test_each_parameter_changes_the_trajectory(task, name, nominal_rollouts):
 
 
 @pytest.mark.parametrize("task", TASKS)
-def test_hidden_testing_ranges_lie_outside_training_ranges(task):
+def test_testing_ranges_lie_outside_training_ranges(task):
     space = SPACES[task]
-    for name in space.names:  # the observable ones too, as in the thesis's tables
+    for name in space.names:  # mu and nu alike, as in the thesis's tables
         train, test = space.train[name], space.test[name]
         assert test.high < train.low or test.low > train.high, name
     for name in space.names:
