@@ -202,7 +202,8 @@ def people_regions(
     folders: dict[str, list[str]], people: list[dict], trials: int, cache: Path
 ) -> dict:
     """Each test person's stability region with the idle device (zero torques) and with
-    each method's policy, per seed; the mean areas. Each region is kept under `cache`."""
+    each method's (or ablation's) policies, per seed; the mean areas. Each region is kept
+    under `cache`."""
     from fallsafe.evaluate import RegionConfig
 
     def area(controller: str, observed: list[str], k: int, name: str, device: dict) -> float:
@@ -217,9 +218,9 @@ def people_regions(
     idle = [area("zero", [], k, "idle", {}) for k in range(len(people))]
     out = {"idle": {"area_N2_per_person": idle, "mean_area_N2": float(np.mean(idle))}}
     print(f"idle device: mean region {out['idle']['mean_area_N2']:.0f} N^2", flush=True)
-    for method in METHODS:
+    for method, runs in folders.items():
         areas = []  # [seed][person]
-        for folder in folders[method]:
+        for folder in runs:
             manifest = json.loads((Path(folder) / "manifest.json").read_text())
             device = policy_device(manifest)
             name = Path(folder).name
@@ -461,7 +462,7 @@ def main() -> None:
         people = testing
         result["people_walk_20s"] = checked_people
         result["regions"] = people_regions(
-            folders, people, args.region_trials, sweep_root / "regions"
+            {**folders, **labelled_folders}, people, args.region_trials, sweep_root / "regions"
         )
         area = {m: result["regions"][m]["mean_area_N2"] for m in METHODS}
         result["region_eap_over_dr"] = area["eap"] / area["dr"] if area["dr"] else None

@@ -169,3 +169,35 @@ def test_a_finished_run_is_tested_again_clipped_and_unclipped_and_the_test_kept(
     monkeypatch.setattr(transfer, "testing_environments", lambda config: fewer)
     transfer.cached_zero_shot(str(run), manifest, tmp_path / "zero-shot")
     assert tested and tested[0][3] == fewer  # other testing environments: tested again
+
+
+def test_every_method_and_ablation_gets_a_region_per_seed_and_person(
+    transfer, tmp_path, monkeypatch
+):
+    import json
+
+    import fallsafe.evaluate
+
+    measured = []
+
+    def evaluate_region(config):
+        measured.append((config.controller, tuple(config.task_kwargs.get("observed", []))))
+        return FakeRegion(config, 2.0 if config.controller == "zero" else 1.0)
+
+    monkeypatch.setattr(fallsafe.evaluate, "evaluate_region", evaluate_region)
+    folders = {}
+    for key, observed in {"eap": ["mass"], "eap split0": ["height"]}.items():
+        run = tmp_path / key.replace(" ", "-")
+        run.mkdir()
+        (run / "policy.zip").write_bytes(key.encode())
+        (run / "manifest.json").write_text(json.dumps({"observed": observed, "config": {}}))
+        folders[key] = [str(run)]
+    people = [{"mass": 70.0}, {"mass": 80.0}]
+
+    out = transfer.people_regions(folders, people, trials=1, cache=tmp_path / "regions")
+
+    assert out["idle"]["mean_area_N2"] == 2.0
+    for key in folders:
+        assert out[key]["area_N2_per_seed_and_person"] == [[1.0, 1.0]]
+        assert out[key]["over_idle"] == 0.5
+    assert measured.count((folders["eap split0"][0], ("height",))) == 2  # its own inputs
