@@ -12,12 +12,8 @@ BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
 
 
 @pytest.fixture
-def transfer(monkeypatch):
-    monkeypatch.syspath_prepend(str(BENCHMARKS))
-    sys.modules.pop("transfer", None)
-    import transfer
-
-    return transfer
+def transfer(import_benchmark):
+    return import_benchmark("transfer")
 
 
 class FakeRegion:

@@ -3,23 +3,14 @@ held at zero."""
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 import torch
 
-BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
-
 
 @pytest.fixture
-def diagnosis(monkeypatch):
-    monkeypatch.syspath_prepend(str(BENCHMARKS))
-    sys.modules.pop("transfer_assistive_diagnosis", None)
-    import transfer_assistive_diagnosis
-
-    return transfer_assistive_diagnosis
+def diagnosis(import_benchmark):
+    return import_benchmark("transfer_assistive_diagnosis")
 
 
 @pytest.mark.parametrize("representation", ["projected", "full"])
