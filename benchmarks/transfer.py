@@ -15,8 +15,8 @@ splits of the parameters into observable and hidden (DR sees none of them and UP
 a split changes neither); `--ablation-seeds N` runs the
 ablations on the first N seeds only (the three methods keep `--seeds`). Runs resume from
 their checkpoints when killed; `--jobs` trainings run at a time. On the assistive task every
-run, the ablations' included, also gets the stability region of each testing person (and
-the idle device one). `--push-study EPISODES`
+run, the ablations' included, also gets each testing person's stability region, beside
+the idle device's. `--push-study EPISODES`
 (assistive) measures, instead, where the device's region goes: falls and returns of the
 idle device, every policy and DR trained on pushes around the boundary, on the training
 pushes and on pushes around the boundary; and the idle device's learning curve on DR's own
