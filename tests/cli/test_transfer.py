@@ -31,4 +31,5 @@ def test_train_transfer_on_the_device_refuses_bad_input_before_drawing_people(fa
     fails([*base, "--set", 'observable=["shoe_size"]'], "unknown parameter 'shoe_size'")
     fails([*base, "--set", "n_validation_envs=0"], "n_validation_envs")
     fails([*base, "--method", "up", "--set", "test_envs=-1"], "test_envs")
+    fails([*base, "--set", "reference=middle"], "Input should be 'centre'")
     assert not (tmp_path / "r").exists()  # nothing written

@@ -95,6 +95,28 @@ def test_reference_environment_can_be_a_seeded_draw():
     assert other.reference == EnvironmentSet.draw(_space(), 3, 1, 5, reference=2).reference
 
 
+def test_the_centre_reference_is_the_middle_of_every_training_range():
+    space = _space()
+    centre = EnvironmentSet.draw(space, 3, 1, 0, reference="centre")
+    assert centre.train == EnvironmentSet.draw(space, 3, 1, 0).train
+    for name, r in space.train.items():
+        assert centre.reference[name] == pytest.approx((r.low + r.high) / 2)
+    with pytest.raises(FallsafeError, match="reference centre: the middle of the training"):
+        EnvironmentSet.draw(
+            space, 3, 1, 0, reference="centre", admits=lambda v: v != centre.reference
+        )
+
+
+def test_the_people_s_centre_reference_lies_inside_training_where_the_nominal_does_not():
+    from fallsafe.tasks.assistive_transfer import AssistiveTransfer
+
+    space = AssistiveTransfer.parameter_space()
+    nominal = EnvironmentSet.draw(space, 3, 1, 0).reference
+    centre = EnvironmentSet.draw(space, 3, 1, 0, reference="centre").reference
+    assert np.abs(space.normalise(nominal)).max() > 1  # chapter 4's person: feet beyond
+    assert np.abs(space.normalise(centre)).max() == pytest.approx(0.0)
+
+
 def test_a_reference_the_task_refuses_is_drawn_again():
     space = _space()
     refused = EnvironmentSet.draw(space, 3, 1, 0, reference=1).reference

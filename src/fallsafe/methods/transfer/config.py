@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -180,8 +180,10 @@ class TransferConfig(BaseModel):
     observable: list[str] | None = Field(
         None, description="parameters given as mu (the rest hidden) [the task's split]"
     )
-    reference: int | None = Field(
-        None, ge=0, description="EAP's reference: None the nominal env, k the k-th draw"
+    reference: Annotated[int, Field(ge=0)] | Literal["centre"] | None = Field(
+        None,
+        description="EAP's reference: None the nominal env, centre the middle of every "
+        "training range, k the k-th draw from the training ranges",
     )
 
     @model_validator(mode="after")

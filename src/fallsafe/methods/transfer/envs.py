@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
@@ -60,11 +60,12 @@ class EnvironmentSet:
         n_train: int,
         n_validation: int,
         seed: int,
-        reference: int | None = None,
+        reference: int | Literal["centre"] | None = None,
         admits: Callable[[dict[str, float]], bool] | None = None,
     ) -> EnvironmentSet:
-        """`reference`: None for the nominal environment, k for the k-th of a seeded
-        sequence of draws from the training ranges (the reference ablation). `admits`:
+        """`reference`: None for the nominal environment, "centre" for the middle of every
+        training range, k for the k-th of a seeded sequence of draws from the training
+        ranges (the reference ablation). `admits`:
         whether drawn values can take part (a person the walking policy walks); a draw it
         refuses is skipped, kept in `rejected`, and the next one taken in its place."""
         rng = np.random.default_rng([seed, 55])
@@ -83,7 +84,14 @@ class EnvironmentSet:
                     f"ranges cannot take part (the first: {rejected[0]}); expected most to"
                 )
         ref = space.defaults()
-        if reference is not None:
+        if reference == "centre":
+            ref = space.denormalise(np.zeros(len(space.names)))
+            if admits is not None and not admits(ref):
+                raise FallsafeError(
+                    f"reference centre: the middle of the training ranges ({ref}) cannot take "
+                    "part; expected a reference the task admits (give None or a draw k)"
+                )
+        elif reference is not None:
             ref = _reference_draw(space, reference, admits)
         return cls(space, values[:n_train], values[n_train:], ref, rejected)
 
