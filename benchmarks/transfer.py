@@ -200,35 +200,46 @@ def policy_device(manifest: dict) -> dict:
     return {key: value for key, value in options.items() if key not in ("push_min", "push_max")}
 
 
+def person_region(
+    controller: str, manifest: dict | None, person: dict, trials: int, cache: Path
+) -> float:
+    """The stability region of `person` under the policy in run folder `controller`, whose
+    `manifest` gives its inputs and device, or under a built-in controller (manifest None;
+    "zero": the idle device). Kept at `cache`."""
+    from fallsafe.evaluate import RegionConfig
+
+    observed = manifest["observed"] if manifest else []
+    device = policy_device(manifest) if manifest else {}
+    # named even at its default: it is part of the region's cache key
+    clip = {"clip_observed": device.get("clip_observed", True)} if observed else {}
+    config = RegionConfig(
+        **REGION, controller=controller, trials=trials,
+        task_kwargs={**device, "observed": observed, **clip, "params": person},
+    )  # fmt: skip
+    return cached_region(config, cache)["area_N2"]
+
+
 def people_regions(
     folders: dict[str, list[str]], people: list[dict], trials: int, cache: Path
 ) -> dict:
     """Each test person's stability region with the idle device (zero torques) and with
     each method's (or ablation's) policies, per seed; the mean areas. Each region is kept
     under `cache`."""
-    from fallsafe.evaluate import RegionConfig
-
-    def area(controller: str, observed: list[str], k: int, name: str, device: dict) -> float:
-        # named even at its default: it is part of the region's cache key
-        clip = {"clip_observed": device.get("clip_observed", True)} if observed else {}
-        config = RegionConfig(
-            **REGION, controller=controller, trials=trials,
-            task_kwargs={**device, "observed": observed, **clip, "params": people[k]},
-        )  # fmt: skip
-        return cached_region(config, cache / f"{name}-person{k}.json")["area_N2"]
-
-    idle = [area("zero", [], k, "idle", {}) for k in range(len(people))]
+    idle = [
+        person_region("zero", None, p, trials, cache / f"idle-person{k}.json")
+        for k, p in enumerate(people)
+    ]
     out = {"idle": {"area_N2_per_person": idle, "mean_area_N2": float(np.mean(idle))}}
     print(f"idle device: mean region {out['idle']['mean_area_N2']:.0f} N^2", flush=True)
     for method, runs in folders.items():
         areas = []  # [seed][person]
         for folder in runs:
             manifest = json.loads((Path(folder) / "manifest.json").read_text())
-            device = policy_device(manifest)
             name = Path(folder).name
-            areas.append(
-                [area(folder, manifest["observed"], k, name, device) for k in range(len(people))]
-            )
+            areas.append([
+                person_region(folder, manifest, p, trials, cache / f"{name}-person{k}.json")
+                for k, p in enumerate(people)
+            ])  # fmt: skip
         per_person = np.mean(areas, axis=0)
         out[method] = {
             "area_N2_per_seed_and_person": areas,

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from _common import RESULTS, write
-from transfer import METHODS, REGION, cached_region, policy_device, testing_environments
+from transfer import METHODS, REGION, person_region, testing_environments
 
 from fallsafe.methods.transfer.config import TransferConfig
 from fallsafe.methods.transfer.error import ErrorFunction
@@ -52,20 +52,6 @@ def with_error_held_at_zero(folder: Path, out: Path) -> Path:
             last.bias.copy_(error_fn.zero_code)
         error_fn.save(out / "error_function.pt")
     return out
-
-
-def region(folder: str, manifest: dict, person: dict, trials: int, cache: Path) -> float:
-    """The region of `person` under the policy in `folder` ("zero": the idle device)."""
-    from fallsafe.evaluate import RegionConfig
-
-    observed = manifest["observed"] if manifest else []
-    device = policy_device(manifest) if manifest else {}
-    clip = {"clip_observed": True} if observed else {}
-    config = RegionConfig(
-        **REGION, controller=folder, trials=trials,
-        task_kwargs={**device, "observed": observed, **clip, "params": person},
-    )  # fmt: skip
-    return cached_region(config, cache)["area_N2"]
 
 
 def main() -> None:
@@ -89,8 +75,8 @@ def main() -> None:
     for folder, manifest in zip(runs["eap"], manifests["eap"], strict=True):
         copy = with_error_held_at_zero(folder, args.sweep / "error-held-at-zero" / folder.name)
         held.append([
-            region(str(copy), manifest, p, args.region_trials,
-                   cache / f"{folder.name}-error-zero-person{k}.json")
+            person_region(str(copy), manifest, p, args.region_trials,
+                          cache / f"{folder.name}-error-zero-person{k}.json")
             for k, p in enumerate(people)
         ])  # fmt: skip
         print(f"{folder.name} with e = 0: {np.mean(held[-1]):.0f} N^2", flush=True)
@@ -99,14 +85,15 @@ def main() -> None:
     environments = manifests["eap"][0]["environments"]  # every method's seed 0 draws the same
     groups = {"validation": environments["validation"],
               "training": environments["train"][:TRAINING_PEOPLE]}  # fmt: skip
-    controllers = {"idle": ("zero", {}), **{m: (str(runs[m][0]), manifests[m][0]) for m in METHODS}}
+    controllers = {"idle": ("zero", None)}
+    controllers.update({m: (str(runs[m][0]), manifests[m][0]) for m in METHODS})
     for name, (controller, manifest) in controllers.items():
         own[name] = {}
         for group, group_people in groups.items():
             tag = "idle" if controller == "zero" else Path(controller).name
             own[name][group] = [
-                region(controller, manifest, p, args.region_trials,
-                       cache / f"{tag}-{group}{k}.json")
+                person_region(controller, manifest, p, args.region_trials,
+                              cache / f"{tag}-{group}{k}.json")
                 for k, p in enumerate(group_people)
             ]  # fmt: skip
         print(f"{name} on its own people: {own[name]}", flush=True)
