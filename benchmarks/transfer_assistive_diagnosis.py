@@ -61,6 +61,8 @@ def main() -> None:
     parser.add_argument("--region-trials", type=int, default=3)
     parser.add_argument("--results", type=Path, default=RESULTS)
     args = parser.parse_args()
+    if args.seeds < 1 or args.region_trials < 1:
+        parser.error(f"--seeds {args.seeds}, --region-trials {args.region_trials}: expected >= 1")
     runs = {m: [args.sweep / f"method-{m}_seed-{s}" for s in range(args.seeds)] for m in METHODS}
     missing = [str(f) for fs in runs.values() for f in fs if not (f / "manifest.json").exists()]
     if missing:
