@@ -10,7 +10,8 @@ reached on the testing environments) on the same unseen testing environments, me
 spread over seeds, beside the thesis's ratios (EAP above DR by 60-116%, above UP by
 12-77%). `--ablation horizon` adds EAP with T = 1, 3, 5, 8; `--ablation error` the full
 error against the projected one; `--ablation reference` EAP with three reference
-environments drawn from the training ranges; `--ablation split` EAP with three random
+environments drawn from the training ranges; `--ablation centre` EAP with its reference at
+the middle of every training range; `--ablation split` EAP with three random
 splits of the parameters into observable and hidden (DR sees none of them and UP all, so
 a split changes neither); `--ablation-seeds N` runs the
 ablations on the first N seeds only (the three methods keep `--seeds`). Runs resume from
@@ -264,6 +265,8 @@ def sweep_runs(task: str, seeds: int, ablations: list[str], ablation_seeds: int)
         extra += [("errorfull", {"error": "full"})]
     if "reference" in ablations:  # three references drawn from the training ranges
         extra += [(f"reference{k}", {"reference": k}) for k in range(3)]
+    if "centre" in ablations:  # the reference at the middle of every training range
+        extra += [("referencecentre", {"reference": "centre"})]
     if "split" in ablations:  # three random observable / hidden splits, same sizes
         extra += [(f"split{k}", {"observable": names}) for k, names in enumerate(_splits(task, 3))]
     for label, settings in extra:
@@ -278,7 +281,10 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=None)
     parser.add_argument(
         "--ablation", action="append", default=[],
-        choices=["horizon", "error", "reference", "split"],
+        choices=["horizon", "error", "reference", "centre", "split"],
+        help="EAP runs beside the methods: horizons 1, 3 and 8; the full error; three "
+        "references drawn from the training ranges; the reference at their centre; three "
+        "random observable / hidden splits",
     )  # fmt: skip
     parser.add_argument("--ablation-seeds", type=int, default=None)
     parser.add_argument("--jobs", type=int, default=2, help="trainings at a time")

@@ -197,3 +197,10 @@ def test_every_method_and_ablation_gets_a_region_per_seed_and_person(
         assert out[key]["area_N2_per_seed_and_person"] == [[1.0, 1.0]]
         assert out[key]["over_idle"] == 0.5
     assert measured.count((folders["eap split0"][0], ("height",))) == 2  # its own inputs
+
+
+def test_the_centre_ablation_trains_eap_with_its_reference_at_the_centre_on_its_seeds(transfer):
+    runs = transfer.sweep_runs("assistive", seeds=4, ablations=["centre"], ablation_seeds=2)
+    centre = [own for label, own in runs if label == "referencecentre"]
+    assert centre == [{"method": "eap", "seed": s, "reference": "centre"} for s in (0, 1)]
+    assert len(runs) == 3 * 4 + 2
