@@ -7,6 +7,7 @@ import argparse
 import json
 import os
 import platform
+import shlex
 import sys
 from pathlib import Path
 from typing import Any
@@ -44,11 +45,12 @@ def machine() -> dict[str, Any]:
 
 
 def _command() -> str:
-    """The command line as run from the repository root, whichever checkout ran it."""
+    """The command line as run from the repository root, whichever checkout ran it, quoted
+    so that a shell runs it as it was."""
     script = Path(sys.argv[0])
     if script.is_absolute():
         script = Path("benchmarks") / script.name  # every benchmark lives in benchmarks/
-    return " ".join([Path(sys.executable).name, script.as_posix(), *sys.argv[1:]])
+    return shlex.join([Path(sys.executable).name, script.as_posix(), *sys.argv[1:]])
 
 
 REPO = Path(__file__).resolve().parents[1]
