@@ -8,9 +8,9 @@ learning curves (EAP's error-function samples counted in its budget) and the zer
 normalised return (return / the task's maximum; for the walkers, the best return any run
 reached on the testing environments) on the same unseen testing environments, mean and
 spread over seeds, beside the thesis's ratios (EAP above DR by 60-116%, above UP by
-12-77%). `--ablation horizon` adds EAP with T = 1, 3 and 8 beside
-the default 5; `--ablation error` the full
-error against the projected one; `--ablation reference` EAP with three reference
+12-77%). `--ablation horizon` adds EAP with T = 1, 3 and 8 beside the default 5;
+`--ablation error` the full error against the projected one; `--ablation reference` EAP
+with three reference
 environments drawn from the training ranges; `--ablation centre` EAP with its reference at
 the middle of every training range; `--ablation split` EAP with three random
 splits of the parameters into observable and hidden (DR sees none of them and UP all, so
