@@ -10,12 +10,11 @@ reached on the testing environments) on the same unseen testing environments, me
 spread over seeds, beside the thesis's ratios (EAP above DR by 60-116%, above UP by
 12-77%). `--ablation horizon` adds EAP with T = 1, 3 and 8 beside the default 5;
 `--ablation error` the full error against the projected one; `--ablation reference` EAP
-with three reference
-environments drawn from the training ranges; `--ablation centre` EAP with its reference at
-the middle of every training range; `--ablation split` EAP with three random
-splits of the parameters into observable and hidden (DR sees none of them and UP all, so
-a split changes neither); `--ablation-seeds N` runs the
-ablations on the first N seeds only (the three methods keep `--seeds`). Runs resume from
+with three reference environments drawn from the training ranges; `--ablation centre`
+EAP with its reference at the middle of every training range; `--ablation split` EAP with
+three random splits of the parameters into observable and hidden (DR sees none of them
+and UP all, so a split changes neither); `--ablation-seeds N` runs the ablations on the
+first N seeds only (the three methods keep `--seeds`). Runs resume from
 their checkpoints when killed; `--jobs` trainings run at a time. On the assistive task every
 run, the ablations' included, also gets each testing person's stability region, beside
 the idle device's. `--push-study EPISODES`
